@@ -1,0 +1,75 @@
+#pragma once
+/// \file geometry.hpp
+/// View rotations, detectors and the conventions that tie a pixel to a ray.
+///
+/// Conventions (kept exactly by every backend and method):
+///  - A view is a rotation R (3x3, orthonormal, det +1) in the volume's physical (x, y, z) axes.
+///    Column 0 of R is the image u axis (columns, left to right), column 1 the image v axis
+///    (rows; row 0 is stored first), column 2 the ray direction.
+///  - Rotation centre: voxel index (floor(nx/2), floor(ny/2), floor(nz/2)) unless given.
+///  - Image centre: pixel (floor(W/2), floor(H/2)). Pixel (a, b) is the ray through
+///    centre + (a - floor(W/2)) du * R.col(0) + (b - floor(H/2)) dv * R.col(1), along R.col(2).
+///  - Pixel value: the line integral of the volume along that ray, in voxel value x length
+///    (length in the unit of the spacing).
+#include <string>
+#include <vector>
+
+#include "fvr/types.hpp"
+
+namespace fvr {
+
+struct Volume;
+
+/// Column c of a row-major matrix.
+inline Vec3 column(const Mat3& m, int c) { return {m[c], m[3 + c], m[6 + c]}; }
+Mat3 multiply(const Mat3& a, const Mat3& b);
+Mat3 transpose(const Mat3& a);
+double determinant(const Mat3& a);
+
+/// Throws fvr::Error unless R is orthonormal with det +1 to within `tol` (max abs deviation
+/// of R^T R from I, and of det from 1).
+void validate_rotation(const Mat3& r, double tol = 1e-6);
+
+/// Rotation by `deg` degrees about the x, y or z axis (right-handed).
+Mat3 rotation_x(double deg);
+Mat3 rotation_y(double deg);
+Mat3 rotation_z(double deg);
+
+/// Turntable form: R = Ry(azimuth) * Rx(elevation). At (0, 0) the view is the identity: u = +x,
+/// v = +y, rays along +z. Azimuth turns the volume about the y axis (the image's vertical axis
+/// at elevation 0); elevation then tilts the viewer about the image u axis.
+Mat3 rotation_from_azimuth_elevation(double azimuth_deg, double elevation_deg,
+                                     double roll_deg = 0.0);
+
+/// Intrinsic ZYZ Euler angles as used in cryo-EM: R = Rz(alpha) * Ry(beta) * Rz(gamma).
+Mat3 rotation_from_euler_zyz(double alpha_deg, double beta_deg, double gamma_deg);
+
+/// Axis views: "z" = (u=x, v=y, ray=+z), "y" = (u=x, v=z, ray=-y), "x" = (u=y, v=z, ray=+x);
+/// a leading '-' reverses the ray and the u axis ("-z" = (u=-x, v=y, ray=-z)).
+Mat3 rotation_for_axis(const std::string& axis);
+
+/// A view given in the world (patient) axes of the file header, turned into the grid axes fvr
+/// renders in: R_grid = direction^T * R_world. Throws if the result is not a proper rotation
+/// (a header with a reflection needs the view flipped by the caller).
+Mat3 grid_rotation_from_world(const Mat3& direction, const Mat3& r_world);
+
+/// N views evenly spaced in azimuth over 360 degrees at a fixed elevation.
+std::vector<Mat3> turntable(int n_views, double elevation_deg = 0.0);
+
+/// Reads rotations from a text file: 9 numbers per view (row-major), whitespace or commas,
+/// '#' comments. Validates each.
+std::vector<Mat3> read_rotations(const std::string& path);
+
+/// The detector: W x H pixels of du x dv physical size. Zero fields mean "default".
+struct Detector {
+  int width = 0;
+  int height = 0;
+  double du = 0.0;
+  double dv = 0.0;
+};
+
+/// Fills defaults: du = dv = the smallest voxel spacing (or the one given), width = height =
+/// ceil(largest physical extent / pixel size). Throws on negative or non-finite values.
+Detector resolve_detector(const Detector& d, const Volume& v);
+
+}  // namespace fvr

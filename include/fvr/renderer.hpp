@@ -1,0 +1,112 @@
+#pragma once
+/// \file renderer.hpp
+/// The renderer interface: prepare a volume once (the plan), render any number of views.
+///
+///   fvr::RenderOptions opt;                 // pad 2, trilinear, compensation on, CPU
+///   auto r = fvr::make_renderer(volume, opt);
+///   fvr::Image img = r->render(fvr::rotation_from_azimuth_elevation(30, 10));
+///
+/// Every backend (CPU, CUDA) and method (Fourier, ray sum) implements this interface with the
+/// conventions of geometry.hpp.
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fvr/filter.hpp"
+#include "fvr/geometry.hpp"
+#include "fvr/image.hpp"
+#include "fvr/types.hpp"
+#include "fvr/volume.hpp"
+
+namespace fvr {
+
+enum class Backend { cpu, cuda };
+enum class Method {
+  fourier,  ///< Fourier volume rendering (projection-slice theorem)
+  raycast,  ///< spatial-domain parallel ray sum with trilinear samples (the reference)
+};
+
+Backend parse_backend(const std::string& s);
+Method parse_method(const std::string& s);
+std::string backend_name(Backend b);
+std::string method_name(Method m);
+/// Whether the backend was compiled in and a device for it is present.
+bool backend_available(Backend b);
+
+struct RenderOptions {
+  Method method = Method::fourier;
+  Backend backend = Backend::cpu;
+  double pad = 2.0;          ///< zero-padding factor (>= 1): padded size >= pad * n, even
+  FilterSpec filter{};       ///< slice interpolation filter
+  bool compensate = true;    ///< divide the volume by the filter's transform before the FFT
+  /// Rotation centre in continuous voxel-index coordinates; default floor(n/2) per axis.
+  std::optional<Vec3> centre;
+  Detector detector{};       ///< zero fields: defaults (see resolve_detector)
+  double ray_step = 0.5;     ///< ray sum: step along the ray in units of the smallest spacing
+  int threads = 0;           ///< CPU threads; 0: all cores
+};
+
+/// Wall-clock times of the stages, in milliseconds. Preparation fields are set once; the
+/// per-view fields describe the most recent render() call (for a batch: the whole batch).
+struct StageTimes {
+  double upload_ms = 0;    ///< host -> device copy (CUDA only)
+  double prepare_ms = 0;   ///< padding + compensation + sign flips
+  double fft3d_ms = 0;     ///< forward 3D FFT
+  double slice_ms = 0;     ///< slice extraction with the filter
+  double ifft2d_ms = 0;    ///< inverse 2D FFT
+  double crop_ms = 0;      ///< crop, scale and copy out
+  double total_ms = 0;     ///< whole render() call
+};
+
+/// Memory the renderer needs, in bytes, per stage (host or device, as the backend uses).
+struct MemoryPlan {
+  Dims3 padded{0, 0, 0};
+  int fft_width = 0, fft_height = 0;  ///< size of the inverse 2D FFT
+  std::size_t volume_bytes = 0;       ///< the input volume as float32
+  std::size_t spectrum_bytes = 0;     ///< padded volume / half spectrum (in place)
+  std::size_t per_view_bytes = 0;     ///< slice + image scratch for one view
+  std::size_t total_bytes = 0;        ///< peak while preparing + one view per thread
+};
+
+/// Plans the memory without allocating anything.
+MemoryPlan plan_memory(const Dims3& dims, const RenderOptions& opt);
+
+class Renderer {
+ public:
+  virtual ~Renderer() = default;
+  Renderer() = default;
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// The resolved detector every image has.
+  virtual const Detector& detector() const = 0;
+  /// Renders one view into `out` (width * height floats, row 0 first). Validates `r`.
+  virtual void render(const Mat3& r, std::span<float> out) = 0;
+  /// Renders views into `out` (views.size() * width * height floats, view after view).
+  virtual void render_batch(std::span<const Mat3> views, std::span<float> out);
+  virtual StageTimes times() const = 0;
+  virtual MemoryPlan memory() const = 0;
+  /// E.g. "fourier/cpu trilinear pad 2 (512x512x512)".
+  virtual std::string description() const = 0;
+
+  /// Convenience: one view into a new Image that keeps the detector geometry.
+  Image render(const Mat3& r);
+  /// Convenience: a batch into a new ImageStack.
+  ImageStack render_batch(std::span<const Mat3> views);
+
+ protected:
+  void check_output(std::size_t views, std::span<float> out) const;
+};
+
+/// Prepares `volume` for rendering with the chosen backend and method. Validates the volume
+/// and the options, checks memory before allocating, and throws fvr::Error with one clear line
+/// on any problem. The volume is not modified and need not outlive the renderer.
+std::unique_ptr<Renderer> make_renderer(const Volume& volume, const RenderOptions& opt);
+
+/// What was compiled in (FFTW, ITK, CUDA, ...) and what devices are present, one item a line.
+std::string build_info();
+
+}  // namespace fvr

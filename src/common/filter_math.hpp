@@ -1,0 +1,150 @@
+#pragma once
+// The interpolation kernels h(t), their Fourier transforms H(x) and the spatial
+// pre-compensation, shared by every backend. t is in spectrum samples; x is the spatial
+// position in units of the padded size (x = voxel offset / P, |x| <= 1/2).
+#include <cmath>
+
+#include "common/hd.hpp"
+#include "fvr/filter.hpp"
+
+namespace fvr::math {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Modified Bessel function I0, polynomial approximation of Abramowitz & Stegun 9.8.1/9.8.2
+// (relative error below 2e-7), in float so CUDA kernels can call it.
+FVR_HD float bessel_i0f(float x) {
+  float ax = fabsf(x);
+  if (ax < 3.75f) {
+    float y = (x / 3.75f) * (x / 3.75f);
+    return 1.0f + y * (3.5156229f + y * (3.0899424f + y * (1.2067492f +
+           y * (0.2659732f + y * (0.0360768f + y * 0.0045813f)))));
+  }
+  float y = 3.75f / ax;
+  return (expf(ax) / sqrtf(ax)) *
+         (0.39894228f + y * (0.01328592f + y * (0.00225319f + y * (-0.00157565f +
+          y * (0.00916281f + y * (-0.02057706f + y * (0.02635537f +
+          y * (-0.01647633f + y * 0.00392377f))))))));
+}
+
+FVR_HD float sincf_pi(float t) {  // sin(pi t) / (pi t)
+  if (fabsf(t) < 1e-6f) return 1.0f;
+  float a = 3.14159265358979f * t;
+  return sinf(a) / a;
+}
+
+// The kernel h(t) for |t| < width/2 (0 outside). Evaluated in fp32 inside the slice loops.
+FVR_HD float kernel_weight(FilterKind kind, float width, float beta, float t) {
+  float at = fabsf(t);
+  float half = 0.5f * width;
+  switch (kind) {
+    case FilterKind::nearest:
+      return at <= 0.5f ? 1.0f : 0.0f;  // one tap is visited; ties take it whole
+    case FilterKind::trilinear:
+      return at < 1.0f ? 1.0f - at : 0.0f;
+    case FilterKind::hamming_sinc:
+      if (at >= half) return 0.0f;
+      return sincf_pi(t) * (0.54f + 0.46f * cosf(6.28318530717959f * t / width));
+    case FilterKind::cubic: {  // cubic B-spline
+      if (at < 1.0f) return (4.0f - 6.0f * at * at + 3.0f * at * at * at) / 6.0f;
+      if (at < 2.0f) {
+        float u = 2.0f - at;
+        return u * u * u / 6.0f;
+      }
+      return 0.0f;
+    }
+    case FilterKind::kaiser_bessel: {
+      if (at >= half) return 0.0f;
+      float r = 2.0f * t / width;
+      return bessel_i0f(beta * sqrtf(fmaxf(0.0f, 1.0f - r * r))) / bessel_i0f(beta);
+    }
+  }
+  return 0.0f;
+}
+
+// First sample touched by a kernel of `width` centred at continuous coordinate g: taps are
+// first .. first + taps - 1 with taps = ceil(width); they cover every j with |g - j| < width/2.
+FVR_HD int first_tap(float g, float width) {
+  return static_cast<int>(floorf(g - 0.5f * width)) + 1;
+}
+
+// Host-side, double precision: the continuous Fourier transform H(x) = int h(t) e^{-2 pi i x t} dt
+// of each kernel (real and even). Closed forms where they exist, else Simpson's rule.
+inline double sinc_pi(double x) {
+  if (std::fabs(x) < 1e-12) return 1.0;
+  return std::sin(kPi * x) / (kPi * x);
+}
+
+inline double bessel_i0(double x) {  // power series, converges for all x used here
+  double sum = 1.0, term = 1.0, q = 0.25 * x * x;
+  for (int k = 1; k < 500; ++k) {
+    term *= q / (static_cast<double>(k) * k);
+    sum += term;
+    if (term < 1e-17 * sum) break;
+  }
+  return sum;
+}
+
+inline double kernel_weight_d(const FilterParams& f, double t) {
+  double at = std::fabs(t), half = 0.5 * f.width;
+  switch (f.kind) {
+    case FilterKind::nearest: return at <= 0.5 ? 1.0 : 0.0;
+    case FilterKind::trilinear: return at < 1.0 ? 1.0 - at : 0.0;
+    case FilterKind::hamming_sinc:
+      return at >= half ? 0.0 : sinc_pi(t) * (0.54 + 0.46 * std::cos(2 * kPi * t / f.width));
+    case FilterKind::cubic:
+      if (at < 1.0) return (4.0 - 6.0 * at * at + 3.0 * at * at * at) / 6.0;
+      if (at < 2.0) return (2.0 - at) * (2.0 - at) * (2.0 - at) / 6.0;
+      return 0.0;
+    case FilterKind::kaiser_bessel: {
+      if (at >= half) return 0.0;
+      double r = 2.0 * t / f.width;
+      return bessel_i0(f.beta * std::sqrt(std::max(0.0, 1.0 - r * r))) / bessel_i0(f.beta);
+    }
+  }
+  return 0.0;
+}
+
+// H(x) by composite Simpson over the support (used for the windowed sinc, and by the tests to
+// check the closed forms).
+inline double kernel_transform_numeric(const FilterParams& f, double x, int intervals = 4000) {
+  double half = 0.5 * f.width, h = 2.0 * half / intervals, sum = 0.0;
+  for (int i = 0; i <= intervals; ++i) {
+    double t = -half + i * h;
+    double w = (i == 0 || i == intervals) ? 1.0 : (i % 2 ? 4.0 : 2.0);
+    sum += w * kernel_weight_d(f, t) * std::cos(2 * kPi * x * t);
+  }
+  return sum * h / 3.0;
+}
+
+inline double kernel_transform(const FilterParams& f, double x) {
+  switch (f.kind) {
+    case FilterKind::nearest: return sinc_pi(x);
+    case FilterKind::trilinear: { double s = sinc_pi(x); return s * s; }
+    case FilterKind::cubic: { double s = sinc_pi(x); return s * s * s * s; }
+    case FilterKind::kaiser_bessel: {
+      double a = kPi * f.width * x, b = f.beta;
+      double z2 = b * b - a * a;
+      double v;
+      if (z2 > 1e-12) { double z = std::sqrt(z2); v = std::sinh(z) / z; }
+      else if (z2 < -1e-12) { double z = std::sqrt(-z2); v = std::sin(z) / z; }
+      else v = 1.0;
+      return f.width * v / bessel_i0(b);
+    }
+    case FilterKind::hamming_sinc: return kernel_transform_numeric(f, x);
+  }
+  return 1.0;
+}
+
+// The factor every voxel at normalised offset x (per axis) is multiplied by before the FFT.
+// With compensation: 1 / H(x), so that the central copy of the volume comes out unweighted.
+// Without: 1, except for the cubic B-spline, whose interpolating prefilter (the inverse of the
+// sampled spline [1/6, 4/6, 1/6] along the spectrum) is exactly a division by
+// (2 + cos 2 pi x) / 3 in space, so it is applied there instead of as a recursive filter.
+inline double spatial_weight(const FilterParams& f, double x, bool compensate) {
+  if (compensate) return 1.0 / kernel_transform(f, x);
+  if (f.kind == FilterKind::cubic) return 3.0 / (2.0 + std::cos(2 * kPi * x));
+  return 1.0;
+}
+
+}  // namespace fvr::math

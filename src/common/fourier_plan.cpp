@@ -1,0 +1,120 @@
+#include "common/fourier_plan.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "fvr/error.hpp"
+
+namespace fvr::detail {
+
+std::int64_t good_fft_size(std::int64_t m) {
+  if (m < 2) m = 2;
+  for (std::int64_t n = m + (m % 2);; n += 2) {
+    std::int64_t r = n;
+    for (std::int64_t f : {2, 3, 5, 7})
+      while (r % f == 0) r /= f;
+    if (r == 1) return n;
+  }
+}
+
+math::SpectrumLayout FourierPlan::layout() const {
+  math::SpectrumLayout L;
+  L.px = static_cast<int>(padded[0]);
+  L.py = static_cast<int>(padded[1]);
+  L.pz = static_cast<int>(padded[2]);
+  L.hx = L.px / 2 + 1;
+  return L;
+}
+
+std::size_t FourierPlan::spectrum_elements() const {
+  return static_cast<std::size_t>(padded[0] / 2 + 1) * static_cast<std::size_t>(padded[1]) *
+         static_cast<std::size_t>(padded[2]);
+}
+
+namespace {
+// Padded sizes above this would not index in 32-bit ints inside the kernels.
+constexpr std::int64_t kMaxPadded = 1 << 14;
+}  // namespace
+
+FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+  if (!(opt.pad >= 1.0) || !std::isfinite(opt.pad) || opt.pad > 8.0)
+    throw Error("padding factor must be between 1 and 8, got " + std::to_string(opt.pad));
+  FourierPlan plan;
+  plan.dims = dims;
+  plan.spacing = spacing;
+  plan.filter = resolve_filter(opt.filter, opt.pad);
+  plan.compensate = opt.compensate;
+
+  Vec3 centre = opt.centre ? *opt.centre : default_centre_index(dims);
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(centre[a])) throw Error("rotation centre must be finite");
+    std::int64_t p = good_fft_size(static_cast<std::int64_t>(std::ceil(opt.pad * dims[a] - 1e-9)));
+    if (p > kMaxPadded) throw Error("padded size " + std::to_string(p) + " is too large");
+    plan.padded[a] = p;
+    plan.origin[a] = static_cast<std::int64_t>(std::floor(centre[a]));
+    plan.centre_frac_phys[a] = (centre[a] - std::floor(centre[a])) * spacing[a];
+    // The whole volume must lie within half a period of the centre, or the DFT would wrap it.
+    std::int64_t lo = -plan.origin[a], hi = dims[a] - 1 - plan.origin[a];
+    if (lo < -p / 2 || hi >= p / 2) {
+      std::ostringstream os;
+      os << "rotation centre " << centre[a] << " on axis " << "xyz"[a]
+         << " is too far from the volume for padding " << opt.pad
+         << " (the volume must lie within half the padded size of it); increase the padding";
+      throw Error(os.str());
+    }
+    auto& w = plan.weights[a];
+    w.resize(static_cast<std::size_t>(dims[a]));
+    for (std::int64_t i = 0; i < dims[a]; ++i) {
+      double x = static_cast<double>(i - plan.origin[a]) / static_cast<double>(p);
+      w[static_cast<std::size_t>(i)] =
+          static_cast<float>(math::spatial_weight(plan.filter, x, opt.compensate));
+    }
+  }
+
+  Volume shape;
+  shape.dims = dims;
+  shape.spacing = spacing;
+  plan.detector = resolve_detector(opt.detector, shape);
+  // Inverse-FFT period: at least the detector and at least the largest padded extent, so the
+  // projection of the volume never wraps onto the detector and axis-aligned views with pixels
+  // of the voxel size sample the spectrum exactly on its grid.
+  double extent = 0.0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, static_cast<double>(plan.padded[a]) * spacing[a]);
+  auto period = [&](int pixels, double size) {
+    std::int64_t need = static_cast<std::int64_t>(std::ceil(extent / size - 1e-6));
+    return static_cast<int>(good_fft_size(std::max<std::int64_t>(pixels, need)));
+  };
+  plan.mu = period(plan.detector.width, plan.detector.du);
+  plan.mv = period(plan.detector.height, plan.detector.dv);
+  if (plan.mu > kMaxPadded || plan.mv > kMaxPadded)
+    throw Error("the detector's pixels are too small for this volume (inverse FFT of " +
+                std::to_string(plan.mu) + " x " + std::to_string(plan.mv) + ")");
+  return plan;
+}
+
+math::SliceGeometry make_slice_geometry(const FourierPlan& plan, const Mat3& r) {
+  validate_rotation(r);
+  math::SliceGeometry G;
+  const Detector& d = plan.detector;
+  for (int i = 0; i < 3; ++i) {
+    // Physical frequency of sample (p, q) is p / (mu du) * u + q / (mv dv) * v; grid
+    // coordinate i is that times P_i s_i.
+    double ext = static_cast<double>(plan.padded[i]) * plan.spacing[i];
+    G.a0[i] = static_cast<float>(r[3 * i + 0] * ext / (plan.mu * d.du));
+    G.a1[i] = static_cast<float>(r[3 * i + 1] * ext / (plan.mv * d.dv));
+    G.band[i] = static_cast<float>(plan.padded[i] / 2);
+  }
+  G.mu = plan.mu;
+  G.mv = plan.mv;
+  const Vec3& c = plan.centre_frac_phys;
+  double du_shift = c[0] * r[0] + c[1] * r[3] + c[2] * r[6];
+  double dv_shift = c[0] * r[1] + c[1] * r[4] + c[2] * r[7];
+  G.shifted = (du_shift != 0.0 || dv_shift != 0.0);
+  G.phase_u = static_cast<float>(du_shift / (plan.mu * d.du));
+  G.phase_v = static_cast<float>(dv_shift / (plan.mv * d.dv));
+  G.scale = static_cast<float>(plan.spacing[0] * plan.spacing[1] * plan.spacing[2] /
+                               (plan.mu * d.du * plan.mv * d.dv));
+  return G;
+}
+
+}  // namespace fvr::detail

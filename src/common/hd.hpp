@@ -1,0 +1,8 @@
+#pragma once
+// FVR_HD marks functions that both the CPU backend and CUDA kernels call, so that the math is
+// written once and the backends cannot drift apart.
+#if defined(__CUDACC__)
+#define FVR_HD __host__ __device__ __forceinline__
+#else
+#define FVR_HD inline
+#endif

@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Real volumes live beside the repository (../shared/data); tests that use them skip with a
+# message when the folder is absent. FVR_DATA_DIR in the environment overrides the location.
+set(FVR_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")
+
+# fvr_test(name LIBS libs... SOURCES files... [LABELS labels...])
+function(fvr_test name)
+  cmake_parse_arguments(T "" "" "LIBS;SOURCES;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/tests
+                             ${CMAKE_BINARY_DIR}/generated)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE FVR_TEST_DATA_DIR="${FVR_TEST_DATA_DIR}"
+                             FVR_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+endfunction()
+
+include(core.cmake)     # geometry, filters, Fourier renderer accuracy, ray sum
+include(io.cmake)       # formats: reading real volumes, round trips, errors
+include(phantom.cmake)  # analytic phantoms
+include(cli.cmake)      # the fvr command end to end
