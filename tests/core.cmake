@@ -1,0 +1,1 @@
+fvr_test(test_core LIBS fvr SOURCES test_geometry.cpp test_filter.cpp test_fourier.cpp LABELS cpu)

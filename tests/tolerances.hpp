@@ -6,4 +6,38 @@ namespace fvr::test::tol {
 // 3D forward + 2D inverse transform with exact on-grid sampling stays well under 1e-5.
 constexpr double kAxisAligned = 1e-5;
 
+// Kaiser-Bessel is not interpolating: on the grid it still sums the replicas of the volume
+// weighted by H(x + n) / H(x), n != 0. For width 8 at pad 2 that ghost sum is ~1e-7 inside
+// the volume (~1e-6 at its edge), so random data that fills the box stays under 1e-5 as well.
+constexpr double kAxisAlignedKaiserBessel8 = 1e-5;
+
+// Issue 2, item 11: compensated trilinear at pad 2 on every oblique view. A float64 pipeline
+// gave 9e-4 .. 7e-3 on such phantoms.
+constexpr double kTrilinearPad2 = 1e-2;
+
+// Issue 2, item 11: Kaiser-Bessel of width >= 6 at pad 2 (ghost ratio ~6e-6 for width 6, plus
+// float32 rounding of the FFTs).
+constexpr double kKaiserBesselPad2 = 1e-4;
+
+// Every filter with compensation at pad 2 stays within a few percent on a smooth phantom
+// (nearest neighbour is the worst: its ghosts are sinc-weighted).
+constexpr double kAnyFilterPad2 = 5e-2;
+
+// Geometry cases use Kaiser-Bessel 8 at pad 2, where the filter contributes ~1e-6: anything
+// above 1e-4 is a geometric error (a half-pixel shift of a 2.5-voxel Gaussian gives ~1e-1).
+constexpr double kGeometryKaiserBessel = 1e-4;
+
+// Batches run the same arithmetic with a one-thread FFT plan instead of a multithreaded one;
+// FFTW may choose other codelets, so only rounding differs.
+constexpr double kBatchVsSingle = 1e-6;
+
+// The ray sum samples the trilinear interpolant of a Gaussian of sigma >= 2.5 voxels: the
+// interpolant's second-order error ~ h^2 / (8 sigma^2) per sample is ~2% at the peak and about
+// half that in L2 over the image.
+constexpr double kRaycastAnalytic = 2e-2;
+
+// Real volumes are not band-limited; the band-limited (FVR) and trilinear (ray sum) models of
+// the same samples differ at sharp edges by a few percent in L2.
+constexpr double kFourierVsRaySumReal = 5e-2;
+
 }  // namespace fvr::test::tol

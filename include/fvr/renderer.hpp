@@ -72,7 +72,7 @@ struct MemoryPlan {
 };
 
 /// Plans the memory without allocating anything.
-MemoryPlan plan_memory(const Dims3& dims, const RenderOptions& opt);
+MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt);
 
 class Renderer {
  public:

@@ -1,0 +1,125 @@
+#include "fvr/renderer.hpp"
+
+#include <algorithm>
+#include <sstream>
+#include <thread>
+
+#include "core/backends.hpp"
+#include "fvr/error.hpp"
+#include "fvr_config.hpp"
+
+namespace fvr {
+
+Backend parse_backend(const std::string& s) {
+  if (s == "cpu") return Backend::cpu;
+  if (s == "cuda" || s == "gpu") return Backend::cuda;
+  throw Error("unknown backend '" + s + "': expected cpu or cuda");
+}
+
+Method parse_method(const std::string& s) {
+  if (s == "fourier" || s == "fvr") return Method::fourier;
+  if (s == "raycast" || s == "raysum" || s == "ray") return Method::raycast;
+  throw Error("unknown method '" + s + "': expected fourier or raycast");
+}
+
+std::string backend_name(Backend b) { return b == Backend::cpu ? "cpu" : "cuda"; }
+std::string method_name(Method m) { return m == Method::fourier ? "fourier" : "raycast"; }
+
+bool backend_available(Backend b) {
+  if (b == Backend::cpu) return true;
+#if FVR_HAVE_CUDA
+  return detail::cuda_device_present();
+#else
+  return false;
+#endif
+}
+
+void Renderer::check_output(std::size_t views, std::span<float> out) const {
+  const Detector& d = detector();
+  std::size_t need = views * static_cast<std::size_t>(d.width) * static_cast<std::size_t>(d.height);
+  if (out.size() != need)
+    throw Error("output buffer holds " + std::to_string(out.size()) + " floats, " +
+                std::to_string(need) + " needed");
+}
+
+void Renderer::render_batch(std::span<const Mat3> views, std::span<float> out) {
+  check_output(views.size(), out);
+  std::size_t n = static_cast<std::size_t>(detector().width) * detector().height;
+  for (std::size_t i = 0; i < views.size(); ++i) render(views[i], out.subspan(i * n, n));
+}
+
+Image Renderer::render(const Mat3& r) {
+  const Detector& d = detector();
+  Image img;
+  img.width = d.width;
+  img.height = d.height;
+  img.du = d.du;
+  img.dv = d.dv;
+  img.pixels.resize(static_cast<std::size_t>(d.width) * d.height);
+  render(r, std::span<float>(img.pixels));
+  return img;
+}
+
+ImageStack Renderer::render_batch(std::span<const Mat3> views) {
+  const Detector& d = detector();
+  ImageStack s;
+  s.width = d.width;
+  s.height = d.height;
+  s.count = static_cast<int>(views.size());
+  s.du = d.du;
+  s.dv = d.dv;
+  s.pixels.resize(views.size() * static_cast<std::size_t>(d.width) * d.height);
+  render_batch(views, std::span<float>(s.pixels));
+  return s;
+}
+
+namespace detail {
+int resolve_threads(int requested) {
+  if (requested < 0) throw Error("thread count must be positive");
+  if (requested > 0) return requested;
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+}  // namespace detail
+
+MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+  if (opt.backend == Backend::cuda) {
+#if FVR_HAVE_CUDA
+    return detail::plan_memory_cuda(dims, spacing, opt);
+#else
+    throw Error("this build of fvr has no CUDA backend (rebuild with the CUDA toolkit)");
+#endif
+  }
+  return detail::plan_memory_cpu(dims, spacing, opt);
+}
+
+std::unique_ptr<Renderer> make_renderer(const Volume& volume, const RenderOptions& opt) {
+  validate_volume(volume);
+  if (opt.backend == Backend::cuda) {
+#if FVR_HAVE_CUDA
+    if (!detail::cuda_device_present())
+      throw Error("the CUDA backend needs an NVIDIA GPU, and none is present");
+    return opt.method == Method::fourier ? detail::make_fourier_cuda(volume, opt)
+                                         : detail::make_raycast_cuda(volume, opt);
+#else
+    throw Error("this build of fvr has no CUDA backend (rebuild with the CUDA toolkit)");
+#endif
+  }
+  return opt.method == Method::fourier ? detail::make_fourier_cpu(volume, opt)
+                                       : detail::make_raycast_cpu(volume, opt);
+}
+
+std::string build_info() {
+  std::ostringstream os;
+  os << "fvr " << FVR_VERSION << "\n";
+  os << "CPU backend: " << detail::cpu_info() << "\n";
+  os << "ITK: " << FVR_ITK_VERSION << " (NRRD, MetaImage, NIfTI, DICOM, TIFF, VTK legacy); "
+     << "VTK XML .vti through pugixml + zlib\n";
+#if FVR_HAVE_CUDA
+  os << "CUDA backend: compiled in; " << detail::cuda_info() << "\n";
+#else
+  os << "CUDA backend: not compiled in\n";
+#endif
+  return os.str();
+}
+
+}  // namespace fvr

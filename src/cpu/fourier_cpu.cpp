@@ -1,0 +1,267 @@
+// The CPU Fourier renderer: FFTW (single precision, multithreaded, real-to-complex in place)
+// for the 3D spectrum, the shared slice math for the filtered central slice, FFTW c2r for
+// the image.
+#include <omp.h>
+
+#include <chrono>
+#include <cstring>
+#include <sstream>
+#include <vector>
+
+#include "common/fourier_plan.hpp"
+#include "common/sysmem.hpp"
+#include "core/backends.hpp"
+#include "cpu/fftw_handle.hpp"
+#include "fvr/error.hpp"
+
+namespace fvr::detail {
+
+std::mutex& fftw_planner_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+void fftw_set_threads(int n) {
+  static std::once_flag once;
+  std::call_once(once, [] { fftwf_init_threads(); });
+  fftwf_plan_with_nthreads(n);
+}
+
+std::string cpu_info() {
+  std::ostringstream os;
+  os << fftwf_version << ", OpenMP, " << resolve_threads(0) << " threads";
+  return os.str();
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct SliceBuffers {
+  FftwBuffer<fftwf_complex> slice;
+  FftwBuffer<float> image;
+};
+
+class FourierCpu final : public Renderer {
+ public:
+  FourierCpu(const Volume& v, const RenderOptions& opt)
+      : plan_(make_fourier_plan(v.dims, v.spacing, opt)), threads_(resolve_threads(opt.threads)) {
+    const MemoryPlan mem = plan_memory_cpu(v.dims, v.spacing, opt);
+    require_host_memory(mem.total_bytes, "the padded spectrum (" +
+                                             std::to_string(plan_.padded[0]) + " x " +
+                                             std::to_string(plan_.padded[1]) + " x " +
+                                             std::to_string(plan_.padded[2]) + ")");
+    memory_ = mem;
+    layout_ = plan_.layout();
+    prepare(v);
+    make_view_plans();
+    std::ostringstream os;
+    os << "fourier/cpu " << filter_name(opt.filter) << (plan_.compensate ? "" : " uncompensated")
+       << " pad " << opt.pad << " (" << v.dims[0] << "x" << v.dims[1] << "x" << v.dims[2]
+       << " -> " << plan_.padded[0] << "x" << plan_.padded[1] << "x" << plan_.padded[2]
+       << ", image FFT " << plan_.mu << "x" << plan_.mv << ", " << threads_ << " threads)";
+    description_ = os.str();
+  }
+
+  const Detector& detector() const override { return plan_.detector; }
+  StageTimes times() const override { return times_; }
+  MemoryPlan memory() const override { return memory_; }
+  std::string description() const override { return description_; }
+
+  void render(const Mat3& r, std::span<float> out) override {
+    check_output(1, out);
+    auto t0 = Clock::now();
+    math::SliceGeometry g = make_slice_geometry(plan_, r);
+    fill_slice(g, single_.slice.get(), threads_);
+    auto t1 = Clock::now();
+    fftwf_execute_dft_c2r(c2r_many_threads_.get(), single_.slice.get(), single_.image.get());
+    auto t2 = Clock::now();
+    crop(single_.image.get(), out.data());
+    times_.slice_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    times_.ifft2d_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    times_.crop_ms = ms_since(t2);
+    times_.total_ms = ms_since(t0);
+  }
+
+  // Views in parallel, one thread each, each with its own buffers and the one-thread plan.
+  void render_batch(std::span<const Mat3> views, std::span<float> out) override {
+    check_output(views.size(), out);
+    if (views.size() < 2 || threads_ < 2) return Renderer::render_batch(views, out);
+    std::vector<math::SliceGeometry> geom;
+    geom.reserve(views.size());
+    for (const Mat3& r : views) geom.push_back(make_slice_geometry(plan_, r));  // validates
+    auto t0 = Clock::now();
+    const std::size_t n = static_cast<std::size_t>(plan_.detector.width) * plan_.detector.height;
+    std::vector<double> slice_ms(threads_, 0), fft_ms(threads_, 0), crop_ms(threads_, 0);
+#pragma omp parallel num_threads(threads_)
+    {
+      int t = omp_get_thread_num();
+      SliceBuffers& b = per_thread_[static_cast<std::size_t>(t)];
+#pragma omp for schedule(dynamic, 1)
+      for (std::size_t i = 0; i < views.size(); ++i) {
+        auto a = Clock::now();
+        fill_slice(geom[i], b.slice.get(), 1);
+        auto bq = Clock::now();
+        fftwf_execute_dft_c2r(c2r_one_thread_.get(), b.slice.get(), b.image.get());
+        auto c = Clock::now();
+        crop(b.image.get(), out.data() + i * n);
+        slice_ms[t] += std::chrono::duration<double, std::milli>(bq - a).count();
+        fft_ms[t] += std::chrono::duration<double, std::milli>(c - bq).count();
+        crop_ms[t] += ms_since(c);
+      }
+    }
+    // Stage times as CPU time per batch divided by the threads: the share of wall time.
+    auto sum = [&](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return s / threads_;
+    };
+    times_.slice_ms = sum(slice_ms);
+    times_.ifft2d_ms = sum(fft_ms);
+    times_.crop_ms = sum(crop_ms);
+    times_.total_ms = ms_since(t0);
+  }
+
+ private:
+  // Padding, pre-compensation and the (-1)^(x+y+z) flip in one pass that writes every element
+  // of the padded array once, then the in-place real-to-complex 3D FFT.
+  void prepare(const Volume& v) {
+    const std::int64_t px = plan_.padded[0], py = plan_.padded[1], pz = plan_.padded[2];
+    const std::int64_t row = 2 * (px / 2 + 1);  // in-place r2c pads rows to 2 (px/2+1) floats
+    const std::size_t total = static_cast<std::size_t>(row) * py * pz;
+    spectrum_ = fftw_alloc<float>(total, "the padded spectrum");
+    {
+      std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+      fftw_set_threads(threads_);
+      // ESTIMATE: MEASURE would overwrite the buffer and cost seconds at 1024^3.
+      r2c_.reset(fftwf_plan_dft_r2c_3d(static_cast<int>(pz), static_cast<int>(py),
+                                       static_cast<int>(px), spectrum_.get(),
+                                       reinterpret_cast<fftwf_complex*>(spectrum_.get()),
+                                       FFTW_ESTIMATE));
+    }
+    if (!r2c_) throw Error("FFTW could not plan the 3D transform");
+
+    auto t0 = Clock::now();
+    const auto& wx = plan_.weights[0];
+    const auto& wy = plan_.weights[1];
+    const auto& wz = plan_.weights[2];
+    const std::int64_t nx = v.dims[0], ny = v.dims[1], nz = v.dims[2];
+    const auto ox = plan_.origin[0], oy = plan_.origin[1], oz = plan_.origin[2];
+    float* base = spectrum_.get();
+#pragma omp parallel for collapse(2) schedule(static) num_threads(threads_)
+    for (std::int64_t z = 0; z < pz; ++z) {
+      for (std::int64_t y = 0; y < py; ++y) {
+        float* dst = base + (z * py + y) * row;
+        std::memset(dst, 0, sizeof(float) * static_cast<std::size_t>(row));
+        std::int64_t k = (z + oz) % pz, j = (y + oy) % py;  // source index of this padded row
+        if (k >= nz || j >= ny) continue;
+        const float* src = v.data.data() + (k * ny + j) * nx;
+        float wyz = wy[static_cast<std::size_t>(j)] * wz[static_cast<std::size_t>(k)];
+        if ((y + z) & 1) wyz = -wyz;
+        for (std::int64_t i = 0; i < nx; ++i) {
+          std::int64_t x = padded_index(i, ox, px);
+          float s = (x & 1) ? -wyz : wyz;
+          dst[x] = src[i] * wx[static_cast<std::size_t>(i)] * s;
+        }
+      }
+    }
+    times_.prepare_ms = ms_since(t0);
+    auto t1 = Clock::now();
+    fftwf_execute(r2c_.get());
+    times_.fft3d_ms = ms_since(t1);
+    spec_ = reinterpret_cast<const math::cf32*>(spectrum_.get());
+  }
+
+  void make_view_plans() {
+    const std::size_t half = static_cast<std::size_t>(plan_.mu / 2 + 1) * plan_.mv;
+    const std::size_t full = static_cast<std::size_t>(plan_.mu) * plan_.mv;
+    auto make = [&] {
+      return SliceBuffers{fftw_alloc<fftwf_complex>(half, "the slice"),
+                          fftw_alloc<float>(full, "the image")};
+    };
+    single_ = make();
+    for (int t = 0; t < threads_; ++t) per_thread_.push_back(make());
+    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    fftw_set_threads(threads_);
+    c2r_many_threads_.reset(fftwf_plan_dft_c2r_2d(plan_.mv, plan_.mu, single_.slice.get(),
+                                                  single_.image.get(),
+                                                  FFTW_MEASURE | FFTW_DESTROY_INPUT));
+    fftw_set_threads(1);
+    c2r_one_thread_.reset(fftwf_plan_dft_c2r_2d(plan_.mv, plan_.mu, single_.slice.get(),
+                                                single_.image.get(),
+                                                FFTW_MEASURE | FFTW_DESTROY_INPUT));
+    if (!c2r_many_threads_ || !c2r_one_thread_) throw Error("FFTW could not plan the 2D transform");
+  }
+
+  // The half-plane slice in FFTW's c2r layout: row q (wrapped), columns p = 0..mu/2.
+  void fill_slice(const math::SliceGeometry& g, fftwf_complex* slice, int threads) const {
+    const int hu = plan_.mu / 2 + 1, mv = plan_.mv;
+    auto* out = reinterpret_cast<math::cf32*>(slice);
+    const math::SpectrumLayout L = layout_;
+    const FilterParams f = plan_.filter;
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+    for (int q = 0; q < mv; ++q) {
+      int qc = q < mv / 2 ? q : q - mv;
+      math::cf32* dst = out + static_cast<std::size_t>(q) * hu;
+      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample(spec_, L, f, g, p, qc);
+    }
+  }
+
+  // Detector pixel (a, b) is FFT pixel ((a - W/2) mod mu, (b - H/2) mod mv): the final
+  // fftshift is this index map, not a pass of its own.
+  void crop(const float* image, float* out) const {
+    const Detector& d = plan_.detector;
+    for (int b = 0; b < d.height; ++b) {
+      const float* src = image + static_cast<std::size_t>(fft_index(b, d.height / 2, plan_.mv)) * plan_.mu;
+      float* dst = out + static_cast<std::size_t>(b) * d.width;
+      int a0 = fft_index(0, d.width / 2, plan_.mu);
+      // Two contiguous runs: [a0, mu) then [0, ...).
+      int first = std::min(d.width, plan_.mu - a0);
+      std::memcpy(dst, src + a0, sizeof(float) * static_cast<std::size_t>(first));
+      if (first < d.width)
+        std::memcpy(dst + first, src, sizeof(float) * static_cast<std::size_t>(d.width - first));
+    }
+  }
+
+  FourierPlan plan_;
+  int threads_;
+  math::SpectrumLayout layout_{};
+  MemoryPlan memory_{};
+  FftwBuffer<float> spectrum_;
+  const math::cf32* spec_ = nullptr;
+  FftwPlan r2c_, c2r_many_threads_, c2r_one_thread_;
+  SliceBuffers single_;
+  std::vector<SliceBuffers> per_thread_;
+  StageTimes times_{};
+  std::string description_;
+};
+
+}  // namespace
+
+MemoryPlan plan_memory_cpu(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+  MemoryPlan m;
+  if (opt.method == Method::raycast) {
+    m.volume_bytes = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]) * sizeof(float);
+    m.total_bytes = m.volume_bytes;
+    return m;
+  }
+  FourierPlan plan = make_fourier_plan(dims, spacing, opt);
+  m.padded = plan.padded;
+  m.fft_width = plan.mu;
+  m.fft_height = plan.mv;
+  m.volume_bytes = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]) * sizeof(float);
+  m.spectrum_bytes = plan.spectrum_elements() * 2 * sizeof(float);
+  m.per_view_bytes = static_cast<std::size_t>(plan.mu / 2 + 1) * plan.mv * 8 +
+                     static_cast<std::size_t>(plan.mu) * plan.mv * 4;
+  m.total_bytes = m.spectrum_bytes + m.per_view_bytes * (1 + resolve_threads(opt.threads));
+  return m;
+}
+
+std::unique_ptr<Renderer> make_fourier_cpu(const Volume& v, const RenderOptions& opt) {
+  return std::make_unique<FourierCpu>(v, opt);
+}
+
+}  // namespace fvr::detail

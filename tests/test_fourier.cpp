@@ -1,0 +1,307 @@
+// The CPU Fourier renderer against references it cannot share bugs with: the direct sum along
+// an axis, the analytic line integrals of the phantoms, and the spatial-domain ray sum.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <random>
+
+#include "common/fourier_plan.hpp"
+#include "fvr/error.hpp"
+#include "fvr/io.hpp"
+#include "fvr/phantom.hpp"
+#include "fvr/renderer.hpp"
+#include "test_util.hpp"
+#include "tolerances.hpp"
+
+namespace fvr {
+namespace {
+
+Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
+  Volume v;
+  v.dims = dims;
+  v.spacing = spacing;
+  v.data.resize(v.voxel_count());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (float& x : v.data) x = u(rng);
+  return v;
+}
+
+// Direct sum along the ray for an axis view: pixel (a, b) sums the voxels whose position is
+// centre + (a - W/2) du u + (b - H/2) dv v + t ray, with du, dv equal to the voxel spacing.
+std::vector<float> direct_axis_sum(const Volume& v, const Mat3& r, const Detector& d) {
+  std::vector<float> out(static_cast<std::size_t>(d.width) * d.height, 0.0f);
+  Vec3 u = column(r, 0), w = column(r, 1), ray = column(r, 2);
+  int ax = 0;
+  for (int i = 0; i < 3; ++i)
+    if (std::fabs(ray[i]) > 0.5) ax = i;
+  Vec3 c = default_centre_index(v.dims);
+  for (int b = 0; b < d.height; ++b)
+    for (int a = 0; a < d.width; ++a) {
+      double acc = 0;
+      for (std::int64_t t = 0; t < v.dims[ax]; ++t) {
+        std::int64_t idx[3];
+        bool inside = true;
+        for (int i = 0; i < 3; ++i) {
+          double p = c[i] + (a - d.width / 2) * d.du / v.spacing[i] * u[i] +
+                     (b - d.height / 2) * d.dv / v.spacing[i] * w[i];
+          idx[i] = i == ax ? t : static_cast<std::int64_t>(std::lround(p));
+          if (idx[i] < 0 || idx[i] >= v.dims[i]) inside = false;
+        }
+        if (inside) acc += v.at(idx[0], idx[1], idx[2]);
+      }
+      out[static_cast<std::size_t>(b) * d.width + a] = static_cast<float>(acc * v.spacing[ax]);
+    }
+  return out;
+}
+
+Detector axis_detector(const Volume& v, const Mat3& r) {
+  Vec3 u = column(r, 0), w = column(r, 1);
+  int au = 0, av = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (std::fabs(u[i]) > 0.5) au = i;
+    if (std::fabs(w[i]) > 0.5) av = i;
+  }
+  return {static_cast<int>(v.dims[au]), static_cast<int>(v.dims[av]), v.spacing[au], v.spacing[av]};
+}
+
+struct AxisCase {
+  FilterSpec filter;
+  bool compensate;
+  double tol;
+};
+
+// Interpolating kernels (and the prefiltered cubic spline, uncompensated) reproduce the
+// spectrum exactly on its grid, so axis views whose pixels are the voxel size are exact. The
+// padded extents must match the inverse-FFT period on the image axes: true for these grids.
+TEST(FourierCpu, AxisAlignedViewsEqualTheDirectSum) {
+  const std::vector<AxisCase> cases = {
+      {{FilterKind::nearest}, true, test::tol::kAxisAligned},
+      {{FilterKind::trilinear}, true, test::tol::kAxisAligned},
+      {{FilterKind::trilinear}, false, test::tol::kAxisAligned},
+      {{FilterKind::hamming_sinc}, true, test::tol::kAxisAligned},
+      {{FilterKind::cubic}, false, test::tol::kAxisAligned},
+      {{FilterKind::kaiser_bessel, 8}, true, test::tol::kAxisAlignedKaiserBessel8},
+  };
+  struct Grid { Dims3 dims; Vec3 spacing; };
+  const std::vector<Grid> grids = {{{33, 33, 33}, {1, 1, 1}},      // odd
+                                   {{32, 32, 16}, {0.5, 0.5, 1.0}}};  // anisotropic, equal extents
+  for (const Grid& grid : grids) {
+    Volume v = random_volume(grid.dims, grid.spacing, 7);
+    for (const AxisCase& c : cases) {
+      for (const char* axis : {"z", "y", "x", "-z", "-x"}) {
+        Mat3 r = rotation_for_axis(axis);
+        RenderOptions opt;
+        opt.filter = c.filter;
+        opt.compensate = c.compensate;
+        opt.detector = axis_detector(v, r);
+        auto renderer = make_renderer(v, opt);
+        Image img = renderer->render(r);
+        double err = test::rel_l2(img.pixels, direct_axis_sum(v, r, renderer->detector()));
+        EXPECT_LE(err, c.tol) << filter_name(c.filter) << (c.compensate ? "" : " uncomp")
+                              << " axis " << axis << " dims " << grid.dims[0];
+      }
+    }
+  }
+}
+
+const std::vector<Mat3>& oblique_views() {
+  static const std::vector<Mat3> views = {
+      rotation_from_azimuth_elevation(30, 20),        rotation_from_azimuth_elevation(45, 35.264),
+      rotation_from_azimuth_elevation(73, -40, 15),   rotation_from_azimuth_elevation(151, 12, -30),
+      rotation_from_euler_zyz(200, 63, 11)};
+  return views;
+}
+
+double max_error_over_views(const Volume& v, const Phantom& ph, const RenderOptions& opt) {
+  auto r = make_renderer(v, opt);
+  double worst = 0;
+  for (const Mat3& view : oblique_views()) {
+    Image img = r->render(view);
+    Image ref = analytic_projection(ph, view, r->detector());
+    worst = std::max(worst, test::rel_l2(img.pixels, ref.pixels));
+  }
+  return worst;
+}
+
+class GaussianAccuracy : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dims_ = {64, 64, 64};
+    spacing_ = {1, 1, 1};
+    phantom_ = gaussian_phantom(dims_, spacing_);
+    volume_ = sample_phantom(phantom_, dims_, spacing_);
+  }
+  Dims3 dims_;
+  Vec3 spacing_;
+  Phantom phantom_;
+  Volume volume_;
+};
+
+TEST_F(GaussianAccuracy, TrilinearWithCompensationAtPadTwo) {
+  RenderOptions opt;
+  opt.pad = 2;
+  double with = max_error_over_views(volume_, phantom_, opt);
+  opt.compensate = false;
+  double without = max_error_over_views(volume_, phantom_, opt);
+  EXPECT_LE(with, test::tol::kTrilinearPad2);
+  EXPECT_GE(without / with, 2.0) << "compensated " << with << " uncompensated " << without;
+}
+
+TEST_F(GaussianAccuracy, KaiserBesselIsNearExact) {
+  for (double width : {6.0, 8.0}) {
+    RenderOptions opt;
+    opt.pad = 2;
+    opt.filter = {FilterKind::kaiser_bessel, width};
+    EXPECT_LE(max_error_over_views(volume_, phantom_, opt), test::tol::kKaiserBesselPad2)
+        << "width " << width;
+  }
+}
+
+TEST_F(GaussianAccuracy, EveryFilterImprovesWithPadding) {
+  for (FilterKind k : all_filter_kinds()) {
+    RenderOptions opt;
+    opt.filter = {k};
+    opt.pad = 1;
+    double e1 = max_error_over_views(volume_, phantom_, opt);
+    opt.pad = 2;
+    double e2 = max_error_over_views(volume_, phantom_, opt);
+    EXPECT_LT(e2, e1) << filter_name(opt.filter);
+    EXPECT_LE(e2, test::tol::kAnyFilterPad2) << filter_name(opt.filter);
+  }
+}
+
+// Geometry against the analytic projection: anisotropic spacing, odd non-cubic dims, a
+// detector of its own size and pixel spacing, and a rotation centre off the grid.
+TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
+  const Dims3 dims = {61, 48, 39};
+  const Vec3 spacing = {1.0, 1.3, 1.7};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  struct Case { Detector det; std::optional<Vec3> centre; };
+  const std::vector<Case> cases = {
+      {{}, std::nullopt},
+      {{75, 53, 1.1, 0.8}, std::nullopt},
+      {{64, 64, 1.0, 1.0}, Vec3{31.4, 22.75, 20.2}},
+      {{40, 90, 2.3, 0.6}, Vec3{28.0, 25.0, 17.5}},
+  };
+  for (const Case& c : cases) {
+    RenderOptions opt;
+    opt.filter = {FilterKind::kaiser_bessel, 8};
+    opt.detector = c.det;
+    opt.centre = c.centre;
+    auto r = make_renderer(v, opt);
+    Vec3 centre_phys{0, 0, 0};
+    if (c.centre) {
+      Vec3 def = default_centre_index(dims);
+      for (int i = 0; i < 3; ++i) centre_phys[i] = ((*c.centre)[i] - def[i]) * spacing[i];
+    }
+    for (const Mat3& view : oblique_views()) {
+      Image img = r->render(view);
+      ASSERT_EQ(img.width, r->detector().width);
+      Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
+      EXPECT_LE(test::rel_l2(img.pixels, ref.pixels), test::tol::kGeometryKaiserBessel)
+          << "detector " << r->detector().width << "x" << r->detector().height;
+    }
+  }
+}
+
+TEST(FourierCpu, BatchEqualsSingleViews) {
+  Dims3 dims = {40, 36, 30};
+  Vec3 spacing = {1, 1, 1};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  RenderOptions opt;
+  opt.threads = 2;
+  auto r = make_renderer(v, opt);
+  std::vector<Mat3> views = turntable(7, 25);
+  ImageStack stack = r->render_batch(views);
+  ASSERT_EQ(stack.count, 7);
+  for (int i = 0; i < 7; ++i) {
+    Image one = r->render(views[static_cast<std::size_t>(i)]);
+    EXPECT_LE(test::rel_l2(stack.slice(i).pixels, one.pixels), test::tol::kBatchVsSingle);
+  }
+}
+
+TEST(RaycastCpu, MatchesAnalyticProjections) {
+  Dims3 dims = {48, 44, 40};
+  Vec3 spacing = {1.0, 1.2, 0.9};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  RenderOptions opt;
+  opt.method = Method::raycast;
+  opt.ray_step = 0.25;
+  auto r = make_renderer(v, opt);
+  for (const Mat3& view : oblique_views()) {
+    Image img = r->render(view);
+    Image ref = analytic_projection(ph, view, r->detector());
+    EXPECT_LE(test::rel_l2(img.pixels, ref.pixels), test::tol::kRaycastAnalytic);
+  }
+}
+
+// FVR against the ray sum on real volumes: both are line integrals of the same samples, under
+// different interpolation models (band-limited vs trilinear).
+TEST(FourierCpu, AgreesWithRaySumOnRealVolumes) {
+  for (const char* rel : {"sim_iron_protein/ironProt.vtk", "ct_tooth/tooth.nrrd",
+                          "ct_head_vtk_quarter/quarter.nhdr"}) {
+    std::string dir = test::data_dir();
+    std::string path = dir.empty() ? "" : dir + "/" + rel;
+    if (dir.empty() || !std::filesystem::exists(path)) {
+      GTEST_SKIP() << "real volume " << rel << " not found (shared data absent)";
+    }
+    Volume v = read_volume(path);
+    RenderOptions fo;
+    fo.filter = {FilterKind::kaiser_bessel, 6};
+    RenderOptions ro = fo;
+    ro.method = Method::raycast;
+    ro.ray_step = 0.25;
+    auto f = make_renderer(v, fo);
+    auto r = make_renderer(v, ro);
+    for (const Mat3& view : {rotation_from_azimuth_elevation(35, 20), rotation_for_axis("x")}) {
+      double err = test::rel_l2(f->render(view).pixels, r->render(view).pixels);
+      EXPECT_LE(err, test::tol::kFourierVsRaySumReal) << rel;
+    }
+  }
+}
+
+TEST(FourierCpu, BadInputsGetClearErrors) {
+  Volume v = random_volume({16, 16, 16}, {1, 1, 1}, 3);
+  RenderOptions opt;
+  opt.pad = 0.5;
+  EXPECT_THROW(make_renderer(v, opt), Error);
+  opt.pad = 2;
+  opt.centre = Vec3{100, 8, 8};
+  EXPECT_THROW(make_renderer(v, opt), Error);
+  opt.centre.reset();
+  auto r = make_renderer(v, opt);
+  Mat3 bad = identity3();
+  bad[0] = 2;
+  EXPECT_THROW(r->render(bad), Error);
+  std::vector<float> small(3);
+  EXPECT_THROW(r->render(identity3(), std::span<float>(small)), Error);
+  Volume nan = v;
+  nan.data[5] = std::nanf("");
+  EXPECT_THROW(make_renderer(nan, opt), Error);
+  Volume empty;
+  EXPECT_THROW(make_renderer(empty, opt), Error);
+}
+
+TEST(FourierCpu, MemoryIsCheckedBeforeAllocating) {
+  Volume v = random_volume({32, 32, 32}, {1, 1, 1}, 5);
+  RenderOptions opt;
+  MemoryPlan m = plan_memory(v.dims, v.spacing, opt);
+  EXPECT_EQ(m.padded, (Dims3{64, 64, 64}));
+  EXPECT_EQ(m.spectrum_bytes, 64u * 64u * 66u * sizeof(float));
+  setenv("FVR_MEMORY_LIMIT", std::to_string(m.spectrum_bytes / 2).c_str(), 1);
+  try {
+    make_renderer(v, opt);
+    ADD_FAILURE() << "expected an out-of-memory error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("needs"), std::string::npos) << e.what();
+  }
+  unsetenv("FVR_MEMORY_LIMIT");
+}
+
+}  // namespace
+}  // namespace fvr
