@@ -24,6 +24,8 @@ find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONRRD ITKIOMet
 find_package(pugixml REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
 
 set(FVR_HAVE_CUDA 0)
 if(NOT FVR_WITH_CUDA STREQUAL "OFF")

@@ -1,4 +1,4 @@
 add_executable(fvr_cli main.cpp)
 set_target_properties(fvr_cli PROPERTIES OUTPUT_NAME fvr RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_include_directories(fvr_cli PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(fvr_cli PRIVATE fvr)
+target_link_libraries(fvr_cli PRIVATE fvr CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -3,6 +3,7 @@
 // the image.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <sstream>

@@ -1,5 +1,6 @@
 // The CPU ray sum: the independent spatial-domain reference for the Fourier renderer, and the
 // `--method raycast` users get.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>

@@ -1,0 +1,85 @@
+#pragma once
+// Helpers shared by the format readers and writers of fvr_io. Private to src/io.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "fvr/io.hpp"
+#include "fvr/types.hpp"
+#include "fvr/volume.hpp"
+
+namespace fvr::detail {
+
+/// Scalar voxel types found in files.
+enum class ScalarType { int8, uint8, int16, uint16, int32, uint32, int64, uint64, float32, float64 };
+
+std::size_t scalar_size(ScalarType t);
+/// fvr's name for the type: "int8" ... "float64" (the names RawLayout uses).
+const char* scalar_name(ScalarType t);
+/// Parses fvr's names ("uint8", "float32", ...); nullopt for anything else.
+std::optional<ScalarType> parse_scalar_name(const std::string& name);
+
+/// Converts n values of type t at src (unaligned, byte-swapped first when swap) to float.
+void convert_to_float(const unsigned char* src, std::size_t n, ScalarType t, bool swap, float* dst);
+
+/// True when the file's byte order differs from this machine's.
+bool needs_swap(bool file_big_endian);
+
+/// nx * ny * nz, throwing (naming `what`) unless every dim is positive and the byte count of
+/// the volume in float32 and in `bytes_per_voxel` fits in size_t.
+std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
+                                const std::string& what);
+
+/// Collapses a multi-line library message into one trimmed line.
+std::string one_line(const std::string& s);
+
+/// "64x64x93".
+std::string dims_string(const Dims3& d);
+
+/// Size of a regular file, or throws a one-line error naming it.
+std::uintmax_t regular_file_size(const std::string& path);
+
+/// Throws unless `path` names a readable regular file.
+void require_readable_file(const std::string& path);
+
+/// Output staging: files are written into a fresh hidden folder beside the target (same file
+/// system, so the final rename is atomic) under the target's own name, which keeps any
+/// detached data file that a writer adds (.nhdr, .mhd) pointing at the right name. commit()
+/// moves everything into place, the target last; destruction removes whatever is left.
+class StagedOutput {
+ public:
+  explicit StagedOutput(const std::string& target);
+  ~StagedOutput();
+  StagedOutput(const StagedOutput&) = delete;
+  StagedOutput& operator=(const StagedOutput&) = delete;
+
+  /// Where the writer should write the target file.
+  std::string path() const { return (stage_ / target_.filename()).string(); }
+  void commit();
+
+ private:
+  std::filesystem::path target_, stage_;
+};
+
+// ---- per-format entry points ------------------------------------------------------------------
+
+/// Reads through ITK: a file of a known extension, or a DICOM series folder.
+Volume read_itk(const std::string& path, VolumeFileInfo* info);
+
+/// Reads a VTK XML image data file.
+Volume read_vti(const std::string& path, VolumeFileInfo* info);
+
+/// Writes float32 pixels of a 2D (ndim 2, size[2] ignored) or 3D image through ITK, choosing
+/// the format by the extension of `path` (a staged path; the writer does not stage itself).
+void write_itk(const std::string& path, int ndim, const Dims3& size, const Vec3& spacing,
+               const Vec3& origin, const Mat3& direction, const float* data);
+
+/// True for the extensions write_itk can write.
+bool itk_can_write(const std::string& ext);
+
+/// Writes the voxels only, float32 little-endian, to an already staged path.
+void write_raw_float(const Volume& v, const std::string& path);
+
+}  // namespace fvr::detail
