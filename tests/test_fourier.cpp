@@ -72,15 +72,16 @@ struct AxisCase {
   double tol;
 };
 
-// Interpolating kernels (and the prefiltered cubic spline, uncompensated) reproduce the
-// spectrum exactly on its grid, so axis views whose pixels are the voxel size are exact. The
-// padded extents must match the inverse-FFT period on the image axes: true for these grids.
+// Interpolating kernels (and the prefiltered cubic spline) reproduce the spectrum exactly on
+// its grid, so axis views whose pixels are the voxel size are exact when the inverse-FFT
+// period equals the padded extents on the image axes (full_period, and grids whose padded
+// extents agree). Compensation is off for them: on the grid it would over-correct, since
+// there the interpolated spectrum already equals the samples (see README, "Accuracy").
 TEST(FourierCpu, AxisAlignedViewsEqualTheDirectSum) {
   const std::vector<AxisCase> cases = {
-      {{FilterKind::nearest}, true, test::tol::kAxisAligned},
-      {{FilterKind::trilinear}, true, test::tol::kAxisAligned},
+      {{FilterKind::nearest}, false, test::tol::kAxisAligned},
       {{FilterKind::trilinear}, false, test::tol::kAxisAligned},
-      {{FilterKind::hamming_sinc}, true, test::tol::kAxisAligned},
+      {{FilterKind::hamming_sinc}, false, test::tol::kAxisAligned},
       {{FilterKind::cubic}, false, test::tol::kAxisAligned},
       {{FilterKind::kaiser_bessel, 8}, true, test::tol::kAxisAlignedKaiserBessel8},
   };
@@ -95,6 +96,7 @@ TEST(FourierCpu, AxisAlignedViewsEqualTheDirectSum) {
         RenderOptions opt;
         opt.filter = c.filter;
         opt.compensate = c.compensate;
+        opt.full_period = true;
         opt.detector = axis_detector(v, r);
         auto renderer = make_renderer(v, opt);
         Image img = renderer->render(r);
@@ -168,7 +170,8 @@ TEST_F(GaussianAccuracy, EveryFilterImprovesWithPadding) {
     opt.pad = 2;
     double e2 = max_error_over_views(volume_, phantom_, opt);
     EXPECT_LT(e2, e1) << filter_name(opt.filter);
-    EXPECT_LE(e2, test::tol::kAnyFilterPad2) << filter_name(opt.filter);
+    EXPECT_LE(e2, k == FilterKind::nearest ? test::tol::kNearestPad2 : test::tol::kAnyFilterPad2)
+        << filter_name(opt.filter);
   }
 }
 

@@ -19,9 +19,15 @@ constexpr double kTrilinearPad2 = 1e-2;
 // float32 rounding of the FFTs).
 constexpr double kKaiserBesselPad2 = 1e-4;
 
-// Every filter with compensation at pad 2 stays within a few percent on a smooth phantom
-// (nearest neighbour is the worst: its ghosts are sinc-weighted).
-constexpr double kAnyFilterPad2 = 5e-2;
+// Every filter but nearest, compensated at pad 2, on the smooth Gaussian phantom: measured
+// 8e-3 for trilinear (the worst of them), 3e-3 for the windowed sinc, below 1e-4 for cubic
+// and Kaiser-Bessel (README accuracy table).
+constexpr double kAnyFilterPad2 = 1e-2;
+
+// Nearest neighbour picks the closest spectrum sample: its error is that of the sample's
+// offset (up to half a grid step, a phase error of up to pi/2 at the padded edge), measured
+// 0.105 at pad 2. It is there to show the artefact, not to be accurate.
+constexpr double kNearestPad2 = 0.15;
 
 // Geometry cases use Kaiser-Bessel 8 at pad 2, where the filter contributes ~1e-6: anything
 // above 1e-4 is a geometric error (a half-pixel shift of a 2.5-voxel Gaussian gives ~1e-1).

@@ -16,7 +16,7 @@ enum class FilterKind {
   trilinear,      ///< tent (width 2)
   hamming_sinc,   ///< sinc(t) * (0.54 + 0.46 cos(2 pi t / width)), the seed's filter (width 5)
   cubic,          ///< cubic B-spline (width 4) with its exact prefilter folded into space
-  kaiser_bessel,  ///< I0(beta sqrt(1 - (2t/width)^2)) / I0(beta) (width 6 by default)
+  kaiser_bessel,  ///< I0(beta sqrt(1 - (2t/width)^2)), unit integral (width 6 by default)
 };
 
 struct FilterSpec {

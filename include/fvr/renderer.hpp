@@ -45,6 +45,11 @@ struct RenderOptions {
   /// Rotation centre in continuous voxel-index coordinates; default floor(n/2) per axis.
   std::optional<Vec3> centre;
   Detector detector{};       ///< zero fields: defaults (see resolve_detector)
+  /// Inverse-FFT period. false (default): the smallest period that keeps the projection of
+  /// the whole volume from wrapping onto the detector. true: the padded volume's largest
+  /// extent, so views along an axis with pixels of the voxel size sample the spectrum exactly
+  /// on its grid (slower: about twice the pixels at pad 2).
+  bool full_period = false;
   double ray_step = 0.5;     ///< ray sum: step along the ray in units of the smallest spacing
   int threads = 0;           ///< CPU threads; 0: all cores
 };

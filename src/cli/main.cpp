@@ -1,3 +1,110 @@
-// Placeholder until the CLI lands (replaced in this same change).
+// The `fvr` command: subcommands render, phantom, info and bench. Every failure is one line
+// on stderr, "fvr: error: ...", and a non-zero exit (1 for errors, 2 for usage errors).
 #include <cstdio>
-int main() { std::puts("fvr"); return 0; }
+#include <iostream>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "cli/cli_common.hpp"
+#include "fvr/error.hpp"
+#include "fvr_config.hpp"
+
+namespace fvr::cli {
+
+namespace {
+
+void report(const std::string& message) {
+  std::string m = message;
+  for (char& c : m)
+    if (c == '\n' || c == '\r') c = ' ';
+  std::cerr << "fvr: error: " << m << std::endl;
+}
+
+bool is_number(const std::string& s) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size();
+}
+
+// Values that look like options to the parser get glued to their option: "--axis -x" would
+// otherwise read "-x" as an unknown flag, and "--exp" takes an optional value that must not
+// swallow the INPUT that follows it.
+std::vector<std::string> normalise(int argc, char** argv) {
+  std::vector<std::string> out;
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    const bool has_next = i + 1 < argc;
+    const std::string next = has_next ? argv[i + 1] : "";
+    if (a == "--") {
+      for (; i < argc; ++i) out.emplace_back(argv[i]);
+      break;
+    }
+    if (a == "--axis" && next.size() == 2 && (next[0] == '-' || next[0] == '+')) {
+      out.push_back(a + "=" + next);
+      ++i;
+    } else if (a == "--exp") {
+      if (has_next && is_number(next)) {
+        out.push_back(a + "=" + next);
+        ++i;
+      } else {
+        out.push_back("--exp=1");
+      }
+    } else {
+      out.push_back(a);
+    }
+  }
+  return out;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"fvr: Fourier volume rendering. Renders X-ray-like projections (line integrals)\n"
+               "of 3D volumes through the projection-slice theorem.",
+               "fvr"};
+  app.set_version_flag("--version", FVR_VERSION);
+  app.require_subcommand(1);
+  app.footer("\nRun 'fvr COMMAND --help' for a command's options.");
+  std::vector<Command> commands = {add_render_command(app), add_phantom_command(app),
+                                   add_info_command(app), add_bench_command(app)};
+
+  std::vector<std::string> args = normalise(argc, argv);
+  if (args.size() <= 1) {
+    std::cout << app.help();
+    return 0;
+  }
+  std::vector<char*> cargs;
+  for (std::string& s : args) cargs.push_back(s.data());
+  try {
+    app.parse(static_cast<int>(cargs.size()), cargs.data());
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    report(e.what());
+    return 2;
+  }
+  for (const Command& c : commands)
+    if (c.app->parsed()) return c.run();
+  return 0;
+}
+
+}  // namespace
+
+}  // namespace fvr::cli
+
+int main(int argc, char** argv) {
+  try {
+    return fvr::cli::run(argc, argv);
+  } catch (const fvr::Error& e) {
+    fvr::cli::report(e.what());
+  } catch (const std::bad_alloc&) {
+    fvr::cli::report("out of memory");
+  } catch (const std::exception& e) {
+    fvr::cli::report(e.what());
+  }
+  return 1;
+}

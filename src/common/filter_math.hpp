@@ -55,8 +55,10 @@ FVR_HD float kernel_weight(FilterKind kind, float width, float beta, float t) {
     }
     case FilterKind::kaiser_bessel: {
       if (at >= half) return 0.0f;
+      // Normalised to unit integral (H(0) = 1), like the other kernels, so that running it
+      // uncompensated shows its apodisation rather than a gain of ~1e5.
       float r = 2.0f * t / width;
-      return bessel_i0f(beta * sqrtf(fmaxf(0.0f, 1.0f - r * r))) / bessel_i0f(beta);
+      return bessel_i0f(beta * sqrtf(fmaxf(0.0f, 1.0f - r * r))) * (beta / (width * sinhf(beta)));
     }
   }
   return 0.0f;
@@ -99,7 +101,8 @@ inline double kernel_weight_d(const FilterParams& f, double t) {
     case FilterKind::kaiser_bessel: {
       if (at >= half) return 0.0;
       double r = 2.0 * t / f.width;
-      return bessel_i0(f.beta * std::sqrt(std::max(0.0, 1.0 - r * r))) / bessel_i0(f.beta);
+      return bessel_i0(f.beta * std::sqrt(std::max(0.0, 1.0 - r * r))) *
+             (f.beta / (f.width * std::sinh(f.beta)));
     }
   }
   return 0.0;
@@ -108,7 +111,9 @@ inline double kernel_weight_d(const FilterParams& f, double t) {
 // H(x) by composite Simpson over the support (used for the windowed sinc, and by the tests to
 // check the closed forms).
 inline double kernel_transform_numeric(const FilterParams& f, double x, int intervals = 4000) {
-  double half = 0.5 * f.width, h = 2.0 * half / intervals, sum = 0.0;
+  // The end points are pulled in by a hair: the windowed sinc jumps to zero at |t| = w/2, and
+  // Simpson needs the one-sided limits there, not the zero outside.
+  double half = 0.5 * f.width * (1.0 - 1e-13), h = 2.0 * half / intervals, sum = 0.0;
   for (int i = 0; i <= intervals; ++i) {
     double t = -half + i * h;
     double w = (i == 0 || i == intervals) ? 1.0 : (i % 2 ? 4.0 : 2.0);
@@ -129,7 +134,7 @@ inline double kernel_transform(const FilterParams& f, double x) {
       if (z2 > 1e-12) { double z = std::sqrt(z2); v = std::sinh(z) / z; }
       else if (z2 < -1e-12) { double z = std::sqrt(-z2); v = std::sin(z) / z; }
       else v = 1.0;
-      return f.width * v / bessel_i0(b);
+      return v * b / std::sinh(b);  // unit gain at x = 0
     }
     case FilterKind::hamming_sinc: return kernel_transform_numeric(f, x);
   }

@@ -75,14 +75,22 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
   shape.dims = dims;
   shape.spacing = spacing;
   plan.detector = resolve_detector(opt.detector, shape);
-  // Inverse-FFT period: at least the detector and at least the largest padded extent, so the
-  // projection of the volume never wraps onto the detector and axis-aligned views with pixels
-  // of the voxel size sample the spectrum exactly on its grid.
-  double extent = 0.0;
-  for (int a = 0; a < 3; ++a) extent = std::max(extent, static_cast<double>(plan.padded[a]) * spacing[a]);
+  // Inverse-FFT period. The projection of the volume lies within r_max of the centre (the
+  // farthest corner of the voxel box); its periodic copies must stay off the detector:
+  // period >= half the detector + r_max (+ a few pixels for the tails of the band-limited
+  // projection). With full_period, the period is the largest padded extent instead.
+  double r_max = 0.0, extent = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    double lo = (-0.5 - centre[a]) * spacing[a], hi = (dims[a] - 0.5 - centre[a]) * spacing[a];
+    double far = std::max(std::fabs(lo), std::fabs(hi));
+    r_max += far * far;
+    extent = std::max(extent, static_cast<double>(plan.padded[a]) * spacing[a]);
+  }
+  r_max = std::sqrt(r_max);
   auto period = [&](int pixels, double size) {
-    std::int64_t need = static_cast<std::int64_t>(std::ceil(extent / size - 1e-6));
-    return static_cast<int>(good_fft_size(std::max<std::int64_t>(pixels, need)));
+    double need = opt.full_period ? extent / size : 0.5 * pixels + r_max / size + 4.0;
+    std::int64_t n = static_cast<std::int64_t>(std::ceil(need - 1e-6));
+    return static_cast<int>(good_fft_size(std::max<std::int64_t>(pixels, n)));
   };
   plan.mu = period(plan.detector.width, plan.detector.du);
   plan.mv = period(plan.detector.height, plan.detector.dv);

@@ -164,9 +164,10 @@ StagedOutput::StagedOutput(const std::string& target) : target_(target) {
   if (dir.empty()) dir = ".";
   static std::atomic<unsigned> counter{0};
   for (int attempt = 0;; ++attempt) {
-    fs::path candidate = dir / ("." + target_.filename().string() + ".tmp-" +
-                                std::to_string(::getpid()) + "-" +
-                                std::to_string(counter.fetch_add(1)));
+    std::string name = ".";  // hidden, and named after the target for whoever finds it
+    name += target_.filename().string();
+    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
+    const fs::path candidate = dir / name;
     std::error_code ec;
     if (fs::create_directory(candidate, ec)) {
       stage_ = candidate;

@@ -136,18 +136,19 @@ struct GaussianSpec {
   double amplitude;
 };
 constexpr GaussianSpec kGaussianSet[] = {
-    {{0.06, -0.04, 0.03}, {0.15, 0.12, 0.10}, 1.00},    // broad body
+    {{0.06, -0.04, 0.03}, {0.15, 0.12, 0.10}, 1.00},  // broad body
     {{0.32, 0.14, -0.10}, {0.10, 0.05, 0.06}, 0.60},
     {{-0.28, 0.22, 0.12}, {0.05, 0.11, 0.05}, 0.80},
     {{-0.08, -0.36, -0.16}, {0.07, 0.045, 0.11}, 0.45},
-    {{0.22, -0.18, 0.30}, {0.05, 0.05, 0.05}, 1.50},    // small bright blob
+    {{0.22, -0.18, 0.30}, {0.05, 0.05, 0.05}, 1.50},  // small bright blob
     {{0.02, 0.30, -0.30}, {0.09, 0.04, 0.06}, 0.35},
     {{-0.38, -0.12, 0.26}, {0.04, 0.06, 0.04}, 0.70},
 };
 // Band limit: at 2.5 voxels the sampled spectrum at Nyquist is exp(-2 pi^2 2.5^2 / 4) ~ 5e-14.
 constexpr double kMinSigmaVoxels = 2.5;
-// Clearance to the sphere, in sigmas: 5 where the grid has room (the value at the box face is
-// then below ~5e-7 of the peak), never less than 4.
+// Centre +- this many sigmas along each axis stays in the sphere: 5 where the grid has room
+// (a Gaussian's value on the box faces is then below exp(-12.5) ~ 4e-6 of its peak and its
+// mass outside the box below ~3e-7), never less than 4.
 constexpr double kPreferredReach = 5.0;
 constexpr double kRequiredReach = 4.0;
 
@@ -227,8 +228,8 @@ Phantom gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
   double radius = INFINITY;
   for (int a = 0; a < 3; ++a) {
     const std::int64_t c = dims[a] / 2;
-    const double to_face = std::min(static_cast<double>(c) + 0.5,
-                                    static_cast<double>(dims[a] - c) - 0.5) * spacing[a];
+    const double to_face =
+        std::min(static_cast<double>(c) + 0.5, static_cast<double>(dims[a] - c) - 0.5) * spacing[a];
     radius = std::min(radius, to_face - spacing[a]);
   }
   Phantom ph;
@@ -239,21 +240,25 @@ Phantom gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
       g.sigma[a] = std::max(spec.sigma[a] * radius, kMinSigmaVoxels * spacing[a]);
       sigma_max = std::max(sigma_max, g.sigma[a]);
     }
-    // Pull the centre in if its preferred reach would leave the sphere; on grids too small
-    // for that, centre it and settle for the required reach.
-    const double want = std::sqrt(dot(spec.offset, spec.offset)) * radius;
-    double dist = std::min(want, radius - kPreferredReach * sigma_max);
-    if (dist < 0.0) {
-      if (radius - kRequiredReach * sigma_max < 0.0) {
-        throw Error(
-            "gaussian phantom: the volume is too small (" + describe_grid(dims, spacing) +
-            "); it needs at least 23 voxels along each axis, more with anisotropic spacing "
-            "(the box less one voxel must hold 4 sigma of Gaussians 2.5 voxels wide)");
+    // Move the centre in along its direction until centre +- reach sigma along every axis is
+    // inside the sphere; on grids too small for the preferred reach, centre it.
+    const double len = std::sqrt(dot(spec.offset, spec.offset));
+    const double want = len * radius;
+    double dist = 0.0;
+    if (kPreferredReach * sigma_max <= radius) {
+      dist = want;
+      for (int a = 0; a < 3; ++a) {
+        // Largest d with |d m + k sigma_a e_a| <= R, m the unit offset direction.
+        const double m = std::abs(spec.offset[a]) / len, ks = kPreferredReach * g.sigma[a];
+        dist = std::min(dist, std::sqrt(radius * radius - ks * ks * (1.0 - m * m)) - ks * m);
       }
-      dist = 0.0;
+    } else if (kRequiredReach * sigma_max > radius) {
+      throw Error("gaussian phantom: the volume is too small (" + describe_grid(dims, spacing) +
+                  "); it needs at least 23 voxels along each axis, more with anisotropic "
+                  "spacing (the box less one voxel must hold 4 sigma of Gaussians 2.5 voxels "
+                  "wide)");
     }
-    const double scale = want > 0.0 ? dist / want * radius : 0.0;
-    for (int a = 0; a < 3; ++a) g.centre[a] = spec.offset[a] * scale;
+    for (int a = 0; a < 3; ++a) g.centre[a] = spec.offset[a] / len * dist;
     g.amplitude = spec.amplitude;
     ph.gaussians.push_back(g);
   }
@@ -359,14 +364,13 @@ Volume sample_phantom(const Phantom& ph, const Dims3& dims, const Vec3& spacing)
   return v;
 }
 
-Image analytic_projection(const Phantom& ph, const Mat3& r, const Detector& d,
-                          const Vec3& centre) {
+Image analytic_projection(const Phantom& ph, const Mat3& r, const Detector& d, const Vec3& centre) {
   validate_rotation(r);
   if (d.width <= 0 || d.height <= 0 || !(d.du > 0.0) || !(d.dv > 0.0) || !std::isfinite(d.du) ||
       !std::isfinite(d.dv)) {
     std::ostringstream os;
-    os << "analytic projection: the detector needs positive size and pixel pitch, got "
-       << d.width << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
+    os << "analytic projection: the detector needs positive size and pixel pitch, got " << d.width
+       << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
     throw Error(os.str());
   }
   Image img;

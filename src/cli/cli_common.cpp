@@ -1,0 +1,341 @@
+#include "cli/cli_common.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "common/sysmem.hpp"
+#include "fvr/error.hpp"
+#include "fvr/filter.hpp"
+
+namespace fvr::cli {
+
+namespace {
+
+std::string trim(const std::string& s) {
+  const char* ws = " \t\r\n";
+  std::size_t a = s.find_first_not_of(ws);
+  if (a == std::string::npos) return "";
+  std::size_t b = s.find_last_not_of(ws);
+  return s.substr(a, b - a + 1);
+}
+
+std::vector<std::string> split_list(const std::string& text, bool allow_x) {
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char c : text) {
+    if (c == ',' || (allow_x && (c == 'x' || c == 'X'))) {
+      parts.push_back(trim(cur));
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  parts.push_back(trim(cur));
+  return parts;
+}
+
+std::string count_text(std::size_t lo, std::size_t hi) {
+  if (lo == hi) return std::to_string(lo) + (lo == 1 ? " number" : " numbers");
+  return std::to_string(lo) + " to " + std::to_string(hi) + " numbers";
+}
+
+// Saturating product, so that absurd dims give a memory error instead of wrapping around.
+std::size_t voxel_count(const Dims3& d) {
+  std::size_t n = 1;
+  for (std::int64_t x : d) {
+    if (x <= 0) return 0;
+    auto ux = static_cast<std::size_t>(x);
+    if (n > std::numeric_limits<std::size_t>::max() / ux) return std::numeric_limits<std::size_t>::max();
+    n *= ux;
+  }
+  return n;
+}
+
+std::size_t add_sat(std::size_t a, std::size_t b) {
+  return a > std::numeric_limits<std::size_t>::max() - b ? std::numeric_limits<std::size_t>::max()
+                                                         : a + b;
+}
+
+// What the host needs to hold the volume and, for the CPU backend, prepare the renderer. (A
+// CUDA plan is device memory; the host then needs only the volume.)
+void require_fits(const Dims3& dims, const Vec3& spacing, const RenderOptions* opt,
+                  const std::string& what) {
+  std::size_t need = float_bytes(voxel_count(dims));
+  std::string suffix;
+  if (opt && opt->backend == Backend::cpu) {
+    need = add_sat(need, plan_memory(dims, spacing, *opt).total_bytes);
+    suffix = " with the " + method_name(opt->method) + " renderer";
+  }
+  detail::require_host_memory(need, what + " (" + dims_text(dims) + ")" + suffix);
+}
+
+}  // namespace
+
+// ---- parsing ---------------------------------------------------------------------------------
+
+double parse_number(const std::string& text, const std::string& what) {
+  std::string t = trim(text);
+  try {
+    std::size_t used = 0;
+    double v = std::stod(t, &used);
+    if (used == t.size() && std::isfinite(v)) return v;
+  } catch (const std::exception&) {
+  }
+  throw Error(what + ": '" + text + "' is not a finite number");
+}
+
+std::vector<double> parse_numbers(const std::string& text, const std::string& what,
+                                  std::size_t min_count, std::size_t max_count, bool allow_x) {
+  std::vector<std::string> parts = split_list(text, allow_x);
+  if (parts.size() < min_count || parts.size() > max_count)
+    throw Error(what + ": expected " + count_text(min_count, max_count) + " separated by " +
+                (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
+  std::vector<double> out;
+  for (const std::string& p : parts) out.push_back(parse_number(p, what));
+  return out;
+}
+
+std::vector<std::int64_t> parse_integers(const std::string& text, const std::string& what,
+                                         std::size_t min_count, std::size_t max_count,
+                                         bool allow_x) {
+  std::vector<std::string> parts = split_list(text, allow_x);
+  if (parts.size() < min_count || parts.size() > max_count)
+    throw Error(what + ": expected " + count_text(min_count, max_count) + " separated by " +
+                (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
+  std::vector<std::int64_t> out;
+  for (const std::string& p : parts) {
+    try {
+      std::size_t used = 0;
+      long long v = std::stoll(p, &used);
+      if (used == p.size()) {
+        out.push_back(v);
+        continue;
+      }
+    } catch (const std::exception&) {
+    }
+    throw Error(what + ": '" + p + "' is not an integer");
+  }
+  return out;
+}
+
+// ---- input -----------------------------------------------------------------------------------
+
+std::optional<PhantomInput> parse_phantom_input(const std::string& input) {
+  const std::string prefix = "phantom:";
+  if (input.rfind(prefix, 0) != 0) return std::nullopt;
+  PhantomInput p;
+  std::string rest = input.substr(prefix.size());
+  if (auto c = rest.find(':'); c != std::string::npos) {
+    std::string n = rest.substr(c + 1);
+    rest.resize(c);
+    std::vector<std::int64_t> v = parse_integers(n, "phantom size in '" + input + "'", 1, 1);
+    if (v[0] < 2 || v[0] > 4096)
+      throw Error("phantom size in '" + input + "' must be between 2 and 4096 voxels");
+    p.n = v[0];
+  }
+  if (rest.empty())
+    throw Error("'" + input + "': name the phantom, e.g. phantom:gaussians or phantom:shepp-logan:256");
+  p.name = rest;
+  return p;
+}
+
+void add_input_options(CLI::App& app, InputArgs& args, const std::string& input_help) {
+  app.add_option("INPUT", args.input, input_help);
+  args.raw_dims_option =
+      app.add_option("--raw-dims", args.raw_dims,
+                     "INPUT is headerless raw voxels of these dimensions (x fastest)")
+          ->type_name("X,Y,Z")
+          ->group("Raw input");
+  app.add_option("--raw-type", args.raw_type,
+                 "raw voxel type: int8 uint8 int16 uint16 int32 uint32 float32 float64")
+      ->type_name("TYPE")
+      ->capture_default_str()
+      ->needs(args.raw_dims_option)
+      ->group("Raw input");
+  app.add_option("--raw-spacing", args.raw_spacing, "raw voxel spacing (default 1,1,1)")
+      ->type_name("A,B,C")
+      ->needs(args.raw_dims_option)
+      ->group("Raw input");
+  app.add_option("--raw-endian", args.raw_endian, "raw byte order")
+      ->check(CLI::IsMember({"little", "big"}))
+      ->capture_default_str()
+      ->needs(args.raw_dims_option)
+      ->group("Raw input");
+  app.add_option("--raw-header", args.raw_header, "bytes to skip at the start of a raw file")
+      ->type_name("BYTES")
+      ->needs(args.raw_dims_option)
+      ->group("Raw input");
+}
+
+bool is_phantom_input(const InputArgs& args) {
+  return args.raw_dims.empty() && args.input.rfind("phantom:", 0) == 0;
+}
+
+LoadedInput load_input(const InputArgs& args, const RenderOptions* opt) {
+  if (args.input.empty()) throw Error("no input given");
+  LoadedInput in;
+  in.name = args.input;
+  if (!args.raw_dims.empty()) {
+    RawLayout layout;
+    std::vector<std::int64_t> d = parse_integers(args.raw_dims, "--raw-dims", 3, 3, true);
+    if (d[0] <= 0 || d[1] <= 0 || d[2] <= 0)
+      throw Error("--raw-dims: dimensions must be positive, got " + args.raw_dims);
+    layout.dims = {d[0], d[1], d[2]};
+    layout.voxel_type = args.raw_type;
+    if (!args.raw_spacing.empty()) {
+      std::vector<double> s = parse_numbers(args.raw_spacing, "--raw-spacing", 3, 3);
+      layout.spacing = {s[0], s[1], s[2]};
+    }
+    layout.big_endian = args.raw_endian == "big";
+    layout.header_bytes = args.raw_header;
+    require_fits(layout.dims, layout.spacing, opt, args.input);
+    in.volume = read_raw(args.input, layout);
+    in.info.format = "raw";
+    in.info.component_type = args.raw_type;
+    in.path = args.input;
+    return in;
+  }
+  if (auto p = parse_phantom_input(args.input)) {
+    const Dims3 dims{p->n, p->n, p->n};
+    const Vec3 spacing{1.0, 1.0, 1.0};
+    Phantom ph = make_phantom(p->name, dims, spacing);  // validates the name first
+    require_fits(dims, spacing, opt, args.input);
+    in.volume = sample_phantom(ph, dims, spacing);
+    in.phantom = std::move(ph);
+    in.info.format = "phantom (" + p->name + ", analytic)";
+    in.info.component_type = "float32";
+    return in;
+  }
+  in.volume = read_volume(args.input, &in.info);
+  in.path = args.input;
+  return in;
+}
+
+// ---- renderer options ------------------------------------------------------------------------
+
+void add_renderer_options(CLI::App& app, RendererArgs& a) {
+  const std::string g = "Renderer";
+  app.add_option("--method", a.method, "fourier (projection-slice) or raycast (spatial ray sum)")
+      ->type_name("NAME")
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--backend", a.backend, "cpu or cuda")->type_name("NAME")->capture_default_str()->group(g);
+  app.add_option("--filter", a.filter,
+                 "slice interpolation: nearest, trilinear, sinc[:W], cubic, kb[:W[:BETA]]")
+      ->type_name("NAME")
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--pad", a.pad, "zero-padding factor, 1 to 8")->type_name("F")->capture_default_str()->group(g);
+  app.add_flag("--no-compensation", a.no_compensation,
+               "don't divide the volume by the filter's transform before the FFT")
+      ->group(g);
+  app.add_flag("--full-period", a.full_period,
+               "inverse FFT over the padded extent (exact on-grid axis views, slower)")
+      ->group(g);
+  app.add_option("--size", a.size, "detector pixels (default: the volume's largest extent)")
+      ->type_name("WxH|N")
+      ->group(g);
+  app.add_option("--pixel", a.pixel, "detector pixel size (default: the smallest voxel spacing)")
+      ->type_name("DU[,DV]")
+      ->group(g);
+  app.add_option("--centre,--center", a.centre,
+                 "rotation centre in continuous voxel indices (default floor(n/2))")
+      ->type_name("X,Y,Z")
+      ->group(g);
+  app.add_option("--step", a.step, "raycast: step along the ray, in units of the smallest spacing")
+      ->type_name("S")
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--threads", a.threads, "CPU threads (0: all cores)")
+      ->type_name("N")
+      ->capture_default_str()
+      ->group(g);
+}
+
+RenderOptions make_render_options(const RendererArgs& a) {
+  RenderOptions o;
+  o.method = parse_method(a.method);
+  o.backend = parse_backend(a.backend);
+  o.filter = parse_filter(a.filter);
+  if (!std::isfinite(a.pad) || a.pad < 1.0 || a.pad > 8.0)
+    throw Error("--pad: the padding factor must be between 1 and 8, got " + fixed(a.pad, 3));
+  o.pad = a.pad;
+  resolve_filter(o.filter, o.pad);  // rejects bad widths now, before any reading
+  o.compensate = !a.no_compensation;
+  o.full_period = a.full_period;
+  if (!a.size.empty()) {
+    std::vector<std::int64_t> s = parse_integers(a.size, "--size", 1, 2, true);
+    for (std::int64_t v : s)
+      if (v <= 0 || v > 16384) throw Error("--size: pixels per side must be 1 to 16384, got " + a.size);
+    o.detector.width = static_cast<int>(s[0]);
+    o.detector.height = static_cast<int>(s.size() > 1 ? s[1] : s[0]);
+  }
+  if (!a.pixel.empty()) {
+    std::vector<double> p = parse_numbers(a.pixel, "--pixel", 1, 2);
+    for (double v : p)
+      if (!(v > 0)) throw Error("--pixel: pixel sizes must be positive, got " + a.pixel);
+    o.detector.du = p[0];
+    o.detector.dv = p.size() > 1 ? p[1] : p[0];
+  }
+  if (!a.centre.empty()) {
+    std::vector<double> c = parse_numbers(a.centre, "--centre", 3, 3);
+    o.centre = Vec3{c[0], c[1], c[2]};
+  }
+  if (!std::isfinite(a.step) || !(a.step > 0) || a.step > 4)
+    throw Error("--step: the ray step must be in (0, 4] voxels, got " + fixed(a.step, 3));
+  o.ray_step = a.step;
+  if (a.threads < 0) throw Error("--threads: must be 0 (all cores) or positive");
+  o.threads = a.threads;
+  return o;
+}
+
+// ---- small helpers ---------------------------------------------------------------------------
+
+void check_output_path(const std::string& output, const std::optional<std::string>& input_path) {
+  check_writable(output);
+  if (input_path) {
+    std::error_code ec;
+    if (std::filesystem::equivalent(output, *input_path, ec))
+      throw Error("output '" + output + "' is the input file; fvr does not overwrite its input");
+  }
+}
+
+std::size_t float_bytes(std::size_t n) {
+  return n > std::numeric_limits<std::size_t>::max() / sizeof(float)
+             ? std::numeric_limits<std::size_t>::max()
+             : n * sizeof(float);
+}
+
+std::string dims_text(const Dims3& d) {
+  return std::to_string(d[0]) + " x " + std::to_string(d[1]) + " x " + std::to_string(d[2]);
+}
+
+std::string vec_text(const Vec3& v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v[0] << ", " << v[1] << ", " << v[2];
+  return os.str();
+}
+
+std::string fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string cpu_model() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      if (auto c = line.find(':'); c != std::string::npos) return trim(line.substr(c + 1));
+    }
+  }
+  return "unknown CPU";
+}
+
+}  // namespace fvr::cli

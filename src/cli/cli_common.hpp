@@ -1,0 +1,111 @@
+#pragma once
+// Pieces every subcommand of `fvr` shares: list parsing, the INPUT argument (files, raw
+// layouts, built-in phantoms), the renderer options and small formatting helpers.
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "fvr/io.hpp"
+#include "fvr/phantom.hpp"
+#include "fvr/renderer.hpp"
+#include "fvr/volume.hpp"
+
+namespace fvr::cli {
+
+/// A subcommand and what to run once the command line parsed.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+Command add_render_command(CLI::App& parent);
+Command add_phantom_command(CLI::App& parent);
+Command add_info_command(CLI::App& parent);
+Command add_bench_command(CLI::App& parent);
+
+// ---- parsing ---------------------------------------------------------------------------------
+
+/// Numbers separated by commas (or 'x' when `allow_x`), between min_count and max_count of them.
+/// Throws fvr::Error naming `what` (e.g. "--view") on anything else.
+std::vector<double> parse_numbers(const std::string& text, const std::string& what,
+                                  std::size_t min_count, std::size_t max_count,
+                                  bool allow_x = false);
+std::vector<std::int64_t> parse_integers(const std::string& text, const std::string& what,
+                                         std::size_t min_count, std::size_t max_count,
+                                         bool allow_x = false);
+double parse_number(const std::string& text, const std::string& what);
+
+// ---- input -----------------------------------------------------------------------------------
+
+/// A built-in phantom given as INPUT: "phantom:NAME[:N]".
+struct PhantomInput {
+  std::string name;
+  std::int64_t n = 128;
+};
+std::optional<PhantomInput> parse_phantom_input(const std::string& input);
+
+struct InputArgs {
+  std::string input;
+  std::string raw_dims, raw_type = "float32", raw_spacing, raw_endian = "little";
+  std::size_t raw_header = 0;
+  CLI::Option* raw_dims_option = nullptr;
+};
+
+/// Adds the positional INPUT and the --raw-* options (the latter need --raw-dims).
+void add_input_options(CLI::App& app, InputArgs& args, const std::string& input_help);
+
+struct LoadedInput {
+  Volume volume;
+  VolumeFileInfo info;
+  std::string name;                ///< as the user gave it
+  std::optional<std::string> path;  ///< the file or folder read, if any
+  std::optional<Phantom> phantom;   ///< for phantom inputs: the exact analytic phantom
+};
+
+/// Whether the INPUT names a phantom (no file) under these arguments.
+bool is_phantom_input(const InputArgs& args);
+
+/// Loads the input. When `opt` is given, a phantom or raw volume (whose size is known before
+/// reading) is first checked to fit in memory together with the renderer's plan, so that a
+/// volume too big fails before anything is allocated.
+LoadedInput load_input(const InputArgs& args, const RenderOptions* opt);
+
+// ---- renderer options ------------------------------------------------------------------------
+
+struct RendererArgs {
+  std::string method = "fourier", backend = "cpu", filter = "trilinear";
+  double pad = 2.0;
+  bool no_compensation = false, full_period = false;
+  std::string size, pixel, centre;
+  double step = 0.5;
+  int threads = 0;
+};
+
+/// Adds --method --backend --filter --pad --no-compensation --full-period --size --pixel
+/// --centre --step --threads in the group "Renderer".
+void add_renderer_options(CLI::App& app, RendererArgs& args);
+
+/// Turns the options into RenderOptions, validating what can be checked without a volume.
+RenderOptions make_render_options(const RendererArgs& args);
+
+// ---- small helpers ---------------------------------------------------------------------------
+
+/// Throws unless `output` can be written and is not the input file itself.
+void check_output_path(const std::string& output, const std::optional<std::string>& input_path);
+
+/// Bytes of n float32 values, saturating instead of overflowing.
+std::size_t float_bytes(std::size_t n);
+
+std::string dims_text(const Dims3& d);  ///< "64 x 64 x 93"
+std::string vec_text(const Vec3& v);    ///< "1, 1, 1.5"
+std::string fixed(double v, int digits);
+
+/// "model name" of the first CPU in /proc/cpuinfo, or "unknown CPU".
+std::string cpu_model();
+
+}  // namespace fvr::cli
