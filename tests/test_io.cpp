@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -91,11 +92,11 @@ std::string error_of(const std::function<void()>& f) {
 }
 
 // A one-line error that contains every fragment.
-#define EXPECT_ERROR(stmt, ...)                                                 \
-  do {                                                                          \
-    const std::string msg_ = error_of([&] { (void)(stmt); });                   \
-    EXPECT_EQ(msg_.find('\n'), std::string::npos) << msg_;                      \
-    for (const char* frag_ : {__VA_ARGS__})                                     \
+#define EXPECT_ERROR(stmt, ...)                                                               \
+  do {                                                                                        \
+    const std::string msg_ = error_of([&] { (void)(stmt); });                                 \
+    EXPECT_EQ(msg_.find('\n'), std::string::npos) << msg_;                                    \
+    for (const char* frag_ : {__VA_ARGS__})                                                   \
       EXPECT_NE(msg_.find(frag_), std::string::npos) << "'" << frag_ << "' not in: " << msg_; \
   } while (0)
 
@@ -115,8 +116,8 @@ std::string base64(const std::string& in) {
     out += abc[(v >> 12) & 63];
     out += "==";
   } else if (i + 2 == in.size()) {
-    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
-                       (static_cast<unsigned char>(in[i + 1]) << 8);
+    const unsigned v =
+        (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
     out += abc[(v >> 18) & 63];
     out += abc[(v >> 12) & 63];
     out += abc[(v >> 6) & 63];
@@ -352,6 +353,9 @@ TEST(WriteVolume, RejectsUnknownExtensionAndBadSize) {
   Volume bad = random_volume();
   bad.data.pop_back();
   EXPECT_ERROR(write_volume(bad, tmp.file("v.nrrd")), "v.nrrd", "7x5x3", "104");
+  Volume flat = random_volume();
+  flat.spacing[2] = 0;
+  EXPECT_ERROR(write_volume(flat, tmp.file("v.nrrd")), "v.nrrd", "spacing");
   EXPECT_TRUE(folder_entries(tmp.path).empty());
 }
 
@@ -401,8 +405,9 @@ TEST(WriteImage, RoundTripKeepsPixelGeometry) {
     const Volume r = read_volume(path);
     ASSERT_EQ(r.dims, (Dims3{5, 4, 1}));
     EXPECT_EQ(r.data, img.pixels);
-    EXPECT_NEAR(r.spacing[0], 0.5, 1e-9);
-    EXPECT_NEAR(r.spacing[1], 0.25, 1e-9);
+    // TIFF keeps the pixel size as a float32 resolution: 1e-6 relative there.
+    EXPECT_NEAR(r.spacing[0], 0.5, 1e-6);
+    EXPECT_NEAR(r.spacing[1], 0.25, 1e-6);
     if (std::string(ext) != ".tif") {
       // Pixel (a, b) at ((a - floor(W/2)) du, (b - floor(H/2)) dv): pixel 0 at (-2 du, -2 dv).
       EXPECT_DOUBLE_EQ(r.origin[0], -1.0);
@@ -466,8 +471,8 @@ TEST(ImageStackSlice, CopiesOneImageAndChecksBounds) {
 TEST(WritePng, EightAndSixteenBitRoundTrip) {
   TempDir tmp;
   const int w = 4, h = 3;
-  std::vector<float> v = {0.0f, 1.0f, 0.5f, -0.5f, 1.5f, 0.25f, 0.001f, 0.999f,
-                          0.3f, 0.7f, 0.123f, 0.9f};
+  std::vector<float> v = {0.0f,   1.0f,   0.5f, -0.5f, 1.5f,   0.25f,
+                          0.001f, 0.999f, 0.3f, 0.7f,  0.123f, 0.9f};
   for (int bits : {8, 16}) {
     SCOPED_TRACE(bits);
     const std::string path = tmp.file("a" + std::to_string(bits) + ".png");
@@ -617,7 +622,8 @@ TEST(ReadVolume, ErrorsNameTheFile) {
 TEST(ReadVolume, FolderWithoutDicom) {
   TempDir tmp;
   write_bytes(tmp.file("notes.txt"), "no images here\n");
-  EXPECT_ERROR(read_volume(tmp.path.string()), tmp.path.string().c_str(), "no DICOM series");
+  const std::string dir = tmp.path.string();
+  EXPECT_ERROR(read_volume(dir), dir.c_str(), "no DICOM series");
 }
 
 // A NRRD header written here by hand, data attached.
@@ -627,10 +633,9 @@ std::string nrrd_attached(const std::string& fields, const std::string& data) {
 
 TEST(ReadVolume, RejectsMultiComponentNrrd) {
   TempDir tmp;
-  write_bytes(tmp.file("rgb.nrrd"),
-              nrrd_attached("type: uint8\ndimension: 4\nsizes: 3 2 2 2\n"
-                            "kinds: RGB-color domain domain domain\n",
-                            std::string(24, '\x10')));
+  write_bytes(tmp.file("rgb.nrrd"), nrrd_attached("type: uint8\ndimension: 4\nsizes: 3 2 2 2\n"
+                                                  "kinds: RGB-color domain domain domain\n",
+                                                  std::string(24, '\x10')));
   EXPECT_ERROR(read_volume(tmp.file("rgb.nrrd")), "rgb.nrrd", "3 components");
 }
 
@@ -691,8 +696,9 @@ TEST(ReadVolume, NrrdWithSpaceAndSpacings) {
   fs::create_directory(tmp.path / "d");
   write_bytes(tmp.file("d/z0.bin"), bytes.substr(0, 24));
   write_bytes(tmp.file("d/z1.bin"), bytes.substr(24));
-  write_bytes(tmp.file("d/b.nhdr"), "NRRD0004\n" + fields + "encoding: raw\ndata file: LIST\n"
-                                                              "z0.bin\nz1.bin\n");
+  write_bytes(tmp.file("d/b.nhdr"), "NRRD0004\n" + fields +
+                                        "encoding: raw\ndata file: LIST\n"
+                                        "z0.bin\nz1.bin\n");
   const Volume b = read_volume(tmp.file("d/b.nhdr"));
   EXPECT_EQ(b.spacing, (Vec3{0.5, 0.25, 4}));
   expect_values(b, want);
@@ -760,14 +766,14 @@ TEST(ReadVti, AppendedRawZlibBlocks) {
     // blocks of 12 (last-block size 0 in the header).
     for (std::size_t block : {10, 12}) {
       const VtkPayload p = vtk_payload(int16_bytes(want, false), header64, false, block);
-      write_bytes(tmp.file("a.vti"),
-                  vti_file(std::string("byte_order=\"LittleEndian\" header_type=\"") +
-                               (header64 ? "UInt64" : "UInt32") +
-                               "\" compressor=\"vtkZLibDataCompressor\"",
-                           "WholeExtent=\"0 3 0 2 0 1\" Origin=\"0 0 0\" Spacing=\"1 1 1\"",
-                           vti_piece(kExtent, "type=\"Int16\" format=\"appended\" offset=\"0\""),
-                           "  <AppendedData encoding=\"raw\">\n   _" + p.joined() +
-                               "\n  </AppendedData>\n"));
+      write_bytes(
+          tmp.file("a.vti"),
+          vti_file(
+              std::string("byte_order=\"LittleEndian\" header_type=\"") +
+                  (header64 ? "UInt64" : "UInt32") + "\" compressor=\"vtkZLibDataCompressor\"",
+              "WholeExtent=\"0 3 0 2 0 1\" Origin=\"0 0 0\" Spacing=\"1 1 1\"",
+              vti_piece(kExtent, "type=\"Int16\" format=\"appended\" offset=\"0\""),
+              "  <AppendedData encoding=\"raw\">\n   _" + p.joined() + "\n  </AppendedData>\n"));
       expect_values(read_volume(tmp.file("a.vti")), want);
     }
   }
@@ -830,15 +836,16 @@ TEST(ReadVti, Rejects) {
   TempDir tmp;
   const VtkPayload p = vtk_payload(int16_bytes(vti_values(), false), false, false);
   const std::string image = "WholeExtent=\"0 3 0 2 0 1\" Origin=\"0 0 0\" Spacing=\"1 1 1\"";
-  write_bytes(tmp.file("vec.vti"),
-              vti_file("byte_order=\"LittleEndian\"", image,
-                       vti_piece(kExtent, "type=\"Int16\" NumberOfComponents=\"3\" format=\"binary\"",
-                                 base64(p.joined()))));
+  write_bytes(
+      tmp.file("vec.vti"),
+      vti_file("byte_order=\"LittleEndian\"", image,
+               vti_piece(kExtent, "type=\"Int16\" NumberOfComponents=\"3\" format=\"binary\"",
+                         base64(p.joined()))));
   EXPECT_ERROR(read_volume(tmp.file("vec.vti")), "vec.vti", "3 components");
-  write_bytes(tmp.file("short.vti"),
-              vti_file("byte_order=\"LittleEndian\"", "WholeExtent=\"0 3 0 2 0 2\" Spacing=\"1 1 1\"",
-                       vti_piece("0 3 0 2 0 2", "type=\"Int16\" format=\"binary\"",
-                                 base64(p.joined()))));
+  write_bytes(
+      tmp.file("short.vti"),
+      vti_file("byte_order=\"LittleEndian\"", "WholeExtent=\"0 3 0 2 0 2\" Spacing=\"1 1 1\"",
+               vti_piece("0 3 0 2 0 2", "type=\"Int16\" format=\"binary\"", base64(p.joined()))));
   EXPECT_ERROR(read_volume(tmp.file("short.vti")), "short.vti", "48 bytes", "72");
   write_bytes(tmp.file("lz4.vti"),
               vti_file("byte_order=\"LittleEndian\" compressor=\"vtkLZ4DataCompressor\"", image,
@@ -989,10 +996,12 @@ TEST(RealVolumes, CtHeadDetachedMultiFileNrrd) {
   std::size_t bad = 0;
   double maxv = 0;
   for (int k = 0; k < 93; ++k) {
-    const std::string s = read_bytes(fs::path(path).parent_path() / ("quarter." + std::to_string(k + 1)));
+    const std::string s =
+        read_bytes(fs::path(path).parent_path() / ("quarter." + std::to_string(k + 1)));
     ASSERT_EQ(s.size(), 8192u);
     for (int i = 0; i < 4096; ++i) {
-      const auto lo = static_cast<unsigned char>(s[2 * i]), hi = static_cast<unsigned char>(s[2 * i + 1]);
+      const auto lo = static_cast<unsigned char>(s[2 * i]),
+                 hi = static_cast<unsigned char>(s[2 * i + 1]);
       const auto value = static_cast<std::int16_t>(lo | (hi << 8));
       bad += v.data[static_cast<std::size_t>(k) * 4096 + i] != value;
       maxv = std::max<double>(maxv, value);

@@ -6,3 +6,10 @@
 #else
 #define FVR_HD inline
 #endif
+
+// Fully unroll a loop with a compile-time trip count (nvcc and g++ spell it differently).
+#if defined(__CUDACC__)
+#define FVR_UNROLL _Pragma("unroll")
+#else
+#define FVR_UNROLL _Pragma("GCC unroll 16")
+#endif

@@ -43,46 +43,86 @@ FVR_HD int wrap_centred(int a, int n) {  // into [-n/2, n/2) for |a| < 3n/2
   return a;
 }
 
-// F at integer centred frequency (a, b, c), using Hermitian symmetry for a > 0.
-FVR_HD cf32 spectrum_at(const cf32* spec, const SpectrumLayout& L, int a, int b, int c) {
+// The two stored rows that hold F(., b, c): `direct` for a <= 0 and `mirror` for a > 0 (read
+// conjugated, by Hermitian symmetry), each as the element index of a = 0 in that row. Looking
+// the rows up once per (b, c) lets the slice loops skip that work for every x tap.
+struct SpectrumRows {
+  std::int64_t direct = 0, mirror = 0;
+};
+
+FVR_HD SpectrumRows spectrum_rows(const SpectrumLayout& L, int b, int c) {
+  b = wrap_centred(b, L.py);
+  c = wrap_centred(c, L.pz);
+  const int bm = wrap_centred(-b, L.py), cm = wrap_centred(-c, L.pz);
+  SpectrumRows r;
+  r.direct = (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx + L.px / 2;
+  r.mirror = (static_cast<std::int64_t>(cm + L.pz / 2) * L.py + (bm + L.py / 2)) * L.hx + L.px / 2;
+  return r;
+}
+
+// F at integer centred frequency (a, ., .) of the rows `r`.
+FVR_HD cf32 spectrum_in_rows(const cf32* spec, const SpectrumLayout& L, const SpectrumRows& r,
+                             int a) {
+  a = wrap_centred(a, L.px);
+  if (a <= 0) return spec[r.direct + a];
+  cf32 v = spec[r.mirror - a];
+  v.im = -v.im;
+  return v;
+}
+
+// Where F at integer centred frequency (a, b, c) is stored, and whether it must be conjugated
+// (Hermitian symmetry: the half a > 0 is read as conj(F(-a, -b, -c))).
+FVR_HD std::int64_t spectrum_offset(const SpectrumLayout& L, int a, int b, int c, bool& conj) {
   a = wrap_centred(a, L.px);
   b = wrap_centred(b, L.py);
   c = wrap_centred(c, L.pz);
-  if (a <= 0) {
-    std::int64_t idx = (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx +
-                       (a + L.px / 2);
-    return spec[idx];
+  conj = a > 0;
+  if (conj) {
+    a = -a;
+    b = wrap_centred(-b, L.py);
+    c = wrap_centred(-c, L.pz);
   }
-  b = wrap_centred(-b, L.py);
-  c = wrap_centred(-c, L.pz);
-  std::int64_t idx = (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx +
-                     (L.px / 2 - a);
-  cf32 v = spec[idx];
-  v.im = -v.im;
+  return (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx + (a + L.px / 2);
+}
+
+FVR_HD cf32 spectrum_at(const cf32* spec, const SpectrumLayout& L, int a, int b, int c) {
+  bool conj;
+  cf32 v = spec[spectrum_offset(L, a, b, c, conj)];
+  if (conj) v.im = -v.im;
   return v;
 }
 
 constexpr int kMaxTaps = 16;
 
 // The filtered value of the spectrum at grid coordinates g (generic over the filter; the
-// backends may specialise the tap count, but the weights come from kernel_weight()).
-FVR_HD cf32 interpolate_spectrum(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
-                                 float gx, float gy, float gz) {
-  float wx[kMaxTaps], wy[kMaxTaps], wz[kMaxTaps];
+// weights come from kernel_weight()). kTaps > 0 fixes the tap count at compile time (it must
+// equal f.taps) so that the weights stay in registers on the GPU; kTaps = 0 reads f.taps. Both
+// do the same operations in the same order.
+template <int kTaps>
+FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
+                                   const FilterParams& f, float gx, float gy, float gz) {
+  constexpr int kSize = kTaps > 0 ? kTaps : kMaxTaps;
+  const int taps = kTaps > 0 ? kTaps : f.taps;
+  float wx[kSize], wy[kSize], wz[kSize];
   int x0 = first_tap(gx, f.width), y0 = first_tap(gy, f.width), z0 = first_tap(gz, f.width);
-  for (int t = 0; t < f.taps; ++t) {
+  FVR_UNROLL
+  for (int t = 0; t < taps; ++t) {
     wx[t] = kernel_weight(f.kind, f.width, f.beta, gx - static_cast<float>(x0 + t));
     wy[t] = kernel_weight(f.kind, f.width, f.beta, gy - static_cast<float>(y0 + t));
     wz[t] = kernel_weight(f.kind, f.width, f.beta, gz - static_cast<float>(z0 + t));
   }
   float re = 0.f, im = 0.f;
-  for (int tz = 0; tz < f.taps; ++tz) {
-    for (int ty = 0; ty < f.taps; ++ty) {
+  FVR_UNROLL
+  for (int tz = 0; tz < taps; ++tz) {
+    FVR_UNROLL
+    for (int ty = 0; ty < taps; ++ty) {
       float wyz = wy[ty] * wz[tz];
       if (wyz == 0.f) continue;
+      const SpectrumRows rows = spectrum_rows(L, y0 + ty, z0 + tz);
       float rr = 0.f, ii = 0.f;
-      for (int tx = 0; tx < f.taps; ++tx) {
-        cf32 v = spectrum_at(spec, L, x0 + tx, y0 + ty, z0 + tz);
+      FVR_UNROLL
+      for (int tx = 0; tx < taps; ++tx) {
+        cf32 v = spectrum_in_rows(spec, L, rows, x0 + tx);
         rr += wx[tx] * v.re;
         ii += wx[tx] * v.im;
       }
@@ -93,15 +133,22 @@ FVR_HD cf32 interpolate_spectrum(const cf32* spec, const SpectrumLayout& L, cons
   return {re, im};
 }
 
+FVR_HD cf32 interpolate_spectrum(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
+                                 float gx, float gy, float gz) {
+  return interpolate_spectrum_n<0>(spec, L, f, gx, gy, gz);
+}
+
 // One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
-FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
-                         const SliceGeometry& G, int p, int q_centred) {
+// kTaps as for interpolate_spectrum_n().
+template <int kTaps>
+FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
+                           const SliceGeometry& G, int p, int q_centred) {
   float fp = static_cast<float>(p), fq = static_cast<float>(q_centred);
   float gx = fp * G.a0[0] + fq * G.a1[0];
   float gy = fp * G.a0[1] + fq * G.a1[1];
   float gz = fp * G.a0[2] + fq * G.a1[2];
   if (fabsf(gx) > G.band[0] || fabsf(gy) > G.band[1] || fabsf(gz) > G.band[2]) return {0.f, 0.f};
-  cf32 v = interpolate_spectrum(spec, L, f, gx, gy, gz);
+  cf32 v = interpolate_spectrum_n<kTaps>(spec, L, f, gx, gy, gz);
   if (G.shifted) {
     // e^{2 pi i phi}, phi reduced to [-0.5, 0.5) first so fp32 keeps its precision.
     float phi = fp * G.phase_u + fq * G.phase_v;
@@ -110,6 +157,11 @@ FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const Filter
     v = {v.re * c - v.im * s, v.re * s + v.im * c};
   }
   return {v.re * G.scale, v.im * G.scale};
+}
+
+FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
+                         const SliceGeometry& G, int p, int q_centred) {
+  return slice_sample_n<0>(spec, L, f, G, p, q_centred);
 }
 
 }  // namespace fvr::math

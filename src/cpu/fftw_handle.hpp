@@ -3,9 +3,13 @@
 // so every plan is made under one lock.
 #include <fftw3.h>
 
+#include <sys/mman.h>
+
 #include <cstddef>
+#include <cstdlib>
 #include <memory>
 #include <mutex>
+#include <string>
 
 #include "fvr/error.hpp"
 
@@ -22,6 +26,25 @@ FftwBuffer<T> fftw_alloc(std::size_t count, const char* what) {
   T* p = static_cast<T*>(fftwf_malloc(count * sizeof(T)));
   if (!p) throw Error(std::string("cannot allocate ") + what);
   return FftwBuffer<T>(p);
+}
+
+struct StdFree {
+  void operator()(void* p) const { std::free(p); }
+};
+/// A large buffer on 2 MiB boundaries with transparent huge pages requested: the spectrum is
+/// read at random by the slice loop, and with 4 KiB pages both the first touch (a page fault
+/// per 4 KiB) and the TLB misses of those reads cost more than the arithmetic.
+template <class T>
+using HugeBuffer = std::unique_ptr<T[], StdFree>;
+
+template <class T>
+HugeBuffer<T> huge_alloc(std::size_t count, const char* what) {
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  std::size_t bytes = (count * sizeof(T) + kHuge - 1) / kHuge * kHuge;
+  void* p = nullptr;
+  if (posix_memalign(&p, kHuge, bytes) != 0 || !p) throw Error(std::string("cannot allocate ") + what);
+  madvise(p, bytes, MADV_HUGEPAGE);  // advice only: fine if the kernel declines
+  return HugeBuffer<T>(static_cast<T*>(p));
 }
 
 struct FftwPlanFree {

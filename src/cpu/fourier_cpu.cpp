@@ -133,7 +133,7 @@ class FourierCpu final : public Renderer {
     const std::int64_t px = plan_.padded[0], py = plan_.padded[1], pz = plan_.padded[2];
     const std::int64_t row = 2 * (px / 2 + 1);  // in-place r2c pads rows to 2 (px/2+1) floats
     const std::size_t total = static_cast<std::size_t>(row) * py * pz;
-    spectrum_ = fftw_alloc<float>(total, "the padded spectrum");
+    spectrum_ = huge_alloc<float>(total, "the padded spectrum");
     {
       std::lock_guard<std::mutex> lock(fftw_planner_mutex());
       fftw_set_threads(threads_);
@@ -231,7 +231,7 @@ class FourierCpu final : public Renderer {
   int threads_;
   math::SpectrumLayout layout_{};
   MemoryPlan memory_{};
-  FftwBuffer<float> spectrum_;
+  HugeBuffer<float> spectrum_;
   const math::cf32* spec_ = nullptr;
   FftwPlan r2c_, c2r_many_threads_, c2r_one_thread_;
   SliceBuffers single_;

@@ -45,24 +45,34 @@ std::size_t scalar_size(ScalarType t) {
 
 const char* scalar_name(ScalarType t) {
   switch (t) {
-    case ScalarType::int8: return "int8";
-    case ScalarType::uint8: return "uint8";
-    case ScalarType::int16: return "int16";
-    case ScalarType::uint16: return "uint16";
-    case ScalarType::int32: return "int32";
-    case ScalarType::uint32: return "uint32";
-    case ScalarType::int64: return "int64";
-    case ScalarType::uint64: return "uint64";
-    case ScalarType::float32: return "float32";
-    case ScalarType::float64: return "float64";
+    case ScalarType::int8:
+      return "int8";
+    case ScalarType::uint8:
+      return "uint8";
+    case ScalarType::int16:
+      return "int16";
+    case ScalarType::uint16:
+      return "uint16";
+    case ScalarType::int32:
+      return "int32";
+    case ScalarType::uint32:
+      return "uint32";
+    case ScalarType::int64:
+      return "int64";
+    case ScalarType::uint64:
+      return "uint64";
+    case ScalarType::float32:
+      return "float32";
+    case ScalarType::float64:
+      return "float64";
   }
   return "?";
 }
 
 std::optional<ScalarType> parse_scalar_name(const std::string& name) {
   for (ScalarType t : {ScalarType::int8, ScalarType::uint8, ScalarType::int16, ScalarType::uint16,
-                       ScalarType::int32, ScalarType::uint32, ScalarType::int64,
-                       ScalarType::uint64, ScalarType::float32, ScalarType::float64}) {
+                       ScalarType::int32, ScalarType::uint32, ScalarType::int64, ScalarType::uint64,
+                       ScalarType::float32, ScalarType::float64}) {
     if (name == scalar_name(t)) return t;
   }
   return std::nullopt;
@@ -87,16 +97,26 @@ void convert_typed(const unsigned char* src, std::size_t n, bool swap, float* ds
 void convert_to_float(const unsigned char* src, std::size_t n, ScalarType t, bool swap,
                       float* dst) {
   switch (t) {
-    case ScalarType::int8: return convert_typed<std::int8_t>(src, n, false, dst);
-    case ScalarType::uint8: return convert_typed<std::uint8_t>(src, n, false, dst);
-    case ScalarType::int16: return convert_typed<std::int16_t>(src, n, swap, dst);
-    case ScalarType::uint16: return convert_typed<std::uint16_t>(src, n, swap, dst);
-    case ScalarType::int32: return convert_typed<std::int32_t>(src, n, swap, dst);
-    case ScalarType::uint32: return convert_typed<std::uint32_t>(src, n, swap, dst);
-    case ScalarType::int64: return convert_typed<std::int64_t>(src, n, swap, dst);
-    case ScalarType::uint64: return convert_typed<std::uint64_t>(src, n, swap, dst);
-    case ScalarType::float32: return convert_typed<float>(src, n, swap, dst);
-    case ScalarType::float64: return convert_typed<double>(src, n, swap, dst);
+    case ScalarType::int8:
+      return convert_typed<std::int8_t>(src, n, false, dst);
+    case ScalarType::uint8:
+      return convert_typed<std::uint8_t>(src, n, false, dst);
+    case ScalarType::int16:
+      return convert_typed<std::int16_t>(src, n, swap, dst);
+    case ScalarType::uint16:
+      return convert_typed<std::uint16_t>(src, n, swap, dst);
+    case ScalarType::int32:
+      return convert_typed<std::int32_t>(src, n, swap, dst);
+    case ScalarType::uint32:
+      return convert_typed<std::uint32_t>(src, n, swap, dst);
+    case ScalarType::int64:
+      return convert_typed<std::int64_t>(src, n, swap, dst);
+    case ScalarType::uint64:
+      return convert_typed<std::uint64_t>(src, n, swap, dst);
+    case ScalarType::float32:
+      return convert_typed<float>(src, n, swap, dst);
+    case ScalarType::float64:
+      return convert_typed<double>(src, n, swap, dst);
   }
 }
 
@@ -107,9 +127,8 @@ bool needs_swap(bool file_big_endian) {
 std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
                                 const std::string& what) {
   if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0)
-    throw Error(what + ": dimensions " + std::to_string(dims[0]) + " x " +
-                std::to_string(dims[1]) + " x " + std::to_string(dims[2]) +
-                " are not all positive");
+    throw Error(what + ": dimensions " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
+                " x " + std::to_string(dims[2]) + " are not all positive");
   // Keep every byte count derived from the voxel count (float32 copy, file type) in range.
   const std::size_t per = std::max<std::size_t>(bytes_per_voxel, sizeof(float));
   const std::size_t limit = std::numeric_limits<std::size_t>::max() / per;
@@ -188,8 +207,7 @@ void StagedOutput::commit() {
   fs::path dir = target_.parent_path();
   if (dir.empty()) dir = ".";
   const fs::path main = stage_ / target_.filename();
-  if (!fs::is_regular_file(main))
-    throw Error(target_.string() + ": the writer produced no file");
+  if (!fs::is_regular_file(main)) throw Error(target_.string() + ": the writer produced no file");
   // Detached data files first, so that the header never points at a missing file.
   std::vector<fs::path> moved;
   auto move = [&](const fs::path& from) {
@@ -197,8 +215,7 @@ void StagedOutput::commit() {
     fs::rename(from, dir / from.filename(), ec);
     if (ec) {
       for (const fs::path& m : moved) fs::remove(m, ec);
-      throw Error(target_.string() + ": cannot move the finished file into place: " +
-                  ec.message());
+      throw Error(target_.string() + ": cannot move the finished file into place: " + ec.message());
     }
     moved.push_back(dir / from.filename());
   };
@@ -257,7 +274,8 @@ Volume read_volume(const std::string& path, VolumeFileInfo* info) {
                ext == ".vtk" || ext == ".dcm") {
       v = detail::read_itk(path, &local);
     } else if (ext == ".raw") {
-      throw Error(path + ": a .raw file has no header; give its layout (dims, voxel type, "
+      throw Error(path +
+                  ": a .raw file has no header; give its layout (dims, voxel type, "
                   "byte order) to read it as raw");
     } else {
       throw Error(path + ": unknown volume format '" + ext +
@@ -284,10 +302,19 @@ void staged_write(const std::string& path, Write&& write) {
   out.commit();
 }
 
+void check_spacing(const std::string& path, const Vec3& s) {
+  for (double x : s)
+    if (!(std::isfinite(x) && x > 0))
+      throw Error(path + ": spacing " + std::to_string(s[0]) + ", " + std::to_string(s[1]) + ", " +
+                  std::to_string(s[2]) + " is not positive and finite");
+}
+
 void check_image_format(const std::string& path) {
+  check_writable(path);
   const std::string ext = file_extension(path);
   if (ext == ".png")
-    throw Error(path + ": PNG holds display values only; map the image to [0, 1] and use "
+    throw Error(path +
+                ": PNG holds display values only; map the image to [0, 1] and use "
                 "write_png, or choose .nrrd .mha .tif for float32 data");
   if (!detail::itk_can_write(ext))
     throw Error(path + ": cannot write images as '" + ext +
@@ -297,10 +324,12 @@ void check_image_format(const std::string& path) {
 }  // namespace
 
 void write_volume(const Volume& v, const std::string& path) {
+  check_writable(path);
   const std::size_t n = detail::checked_voxel_count(v.dims, sizeof(float), path);
   if (v.data.size() != n)
     throw Error(path + ": cannot write a volume of " + detail::dims_string(v.dims) + " with " +
                 std::to_string(v.data.size()) + " values");
+  check_spacing(path, v.spacing);
   const std::string ext = file_extension(path);
   if (ext != ".raw" && !detail::itk_can_write(ext))
     throw Error(path + ": cannot write volumes as '" + ext +
@@ -313,7 +342,6 @@ void write_volume(const Volume& v, const std::string& path) {
   });
 }
 
-
 void write_image(const Image& img, const std::string& path) {
   check_image_format(path);
   const Dims3 size{img.width, img.height, 1};
@@ -322,6 +350,7 @@ void write_image(const Image& img, const std::string& path) {
     throw Error(path + ": image of " + std::to_string(img.width) + "x" +
                 std::to_string(img.height) + " has " + std::to_string(img.pixels.size()) +
                 " pixels");
+  check_spacing(path, {img.du, img.dv, 1.0});
   // Origin at pixel 0 so that pixel (a, b) sits at ((a - floor(W/2)) du, (b - floor(H/2)) dv).
   const Vec3 origin{-static_cast<double>(img.width / 2) * img.du,
                     -static_cast<double>(img.height / 2) * img.dv, 0.0};
@@ -338,6 +367,7 @@ void write_stack(const ImageStack& stack, const std::string& path) {
   if (stack.pixels.size() != n)
     throw Error(path + ": stack of " + detail::dims_string(size) + " has " +
                 std::to_string(stack.pixels.size()) + " pixels");
+  check_spacing(path, {stack.du, stack.dv, 1.0});
   const Vec3 origin{-static_cast<double>(stack.width / 2) * stack.du,
                     -static_cast<double>(stack.height / 2) * stack.dv, 0.0};
   staged_write(path, [&](const std::string& staged) {
@@ -360,7 +390,8 @@ Image ImageStack::slice(int i) const {
   img.height = height;
   img.du = du;
   img.dv = dv;
-  const auto first = pixels.begin() + static_cast<std::ptrdiff_t>(per * static_cast<std::size_t>(i));
+  const auto first =
+      pixels.begin() + static_cast<std::ptrdiff_t>(per * static_cast<std::size_t>(i));
   img.pixels.assign(first, first + static_cast<std::ptrdiff_t>(per));
   return img;
 }

@@ -13,7 +13,18 @@
 namespace fvr::detail {
 
 /// Scalar voxel types found in files.
-enum class ScalarType { int8, uint8, int16, uint16, int32, uint32, int64, uint64, float32, float64 };
+enum class ScalarType {
+  int8,
+  uint8,
+  int16,
+  uint16,
+  int32,
+  uint32,
+  int64,
+  uint64,
+  float32,
+  float64
+};
 
 std::size_t scalar_size(ScalarType t);
 /// fvr's name for the type: "int8" ... "float64" (the names RawLayout uses).

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdarg>
 #include <cstring>
 #include <fstream>
 #include <regex>
@@ -26,6 +27,14 @@
 #include "fvr/error.hpp"
 #include "io/io_common.hpp"
 
+// ITK ships libtiff with its symbols prefixed "itk_"; its default warning handler prints every
+// private ImageJ tag to stderr. Weak, so that an ITK built against the system libtiff still links
+// (the call is then skipped).
+extern "C" {
+using FvrTiffHandler = void (*)(const char*, const char*, va_list);
+FvrTiffHandler itk_TIFFSetWarningHandler(FvrTiffHandler) __attribute__((weak));
+}
+
 namespace fs = std::filesystem;
 
 namespace fvr::detail {
@@ -33,10 +42,13 @@ namespace {
 
 using Image3 = itk::Image<float, 3>;
 
-// ITK prints warnings (e.g. libtiff's unknown ImageJ tags) to stderr; fvr reports errors itself.
+void ignore_tiff_warning(const char*, const char*, va_list) {}
+
+// fvr reports errors itself: no ITK or libtiff warnings on stderr.
 void quiet_itk() {
   static const bool done = [] {
     itk::Object::GlobalWarningDisplayOff();
+    if (itk_TIFFSetWarningHandler) itk_TIFFSetWarningHandler(&ignore_tiff_warning);
     return true;
   }();
   (void)done;
@@ -89,18 +101,18 @@ void check_header(const std::string& path, itk::ImageIOBase& io, const Image3& o
                 "); fvr needs one scalar per voxel");
   for (unsigned d = 3; d < io.GetNumberOfDimensions(); ++d)
     if (io.GetDimensions(d) > 1)
-      throw Error(path + ": is a " + std::to_string(io.GetNumberOfDimensions()) +
-                  "D image (axis " + std::to_string(d + 1) + " has " +
-                  std::to_string(io.GetDimensions(d)) + " samples); fvr reads 3D volumes");
+      throw Error(path + ": is a " + std::to_string(io.GetNumberOfDimensions()) + "D image (axis " +
+                  std::to_string(d + 1) + " has " + std::to_string(io.GetDimensions(d)) +
+                  " samples); fvr reads 3D volumes");
   const auto size = out.GetLargestPossibleRegion().GetSize();
   const Dims3 dims{static_cast<std::int64_t>(size[0]), static_cast<std::int64_t>(size[1]),
                    static_cast<std::int64_t>(size[2])};
   const std::size_t cs = io.GetComponentSize();
   const std::size_t n = checked_voxel_count(dims, cs, path);
   // ITK's float output, plus either its buffer in the file's type or fvr's float copy.
-  require_host_memory(n * (sizeof(float) + std::max(cs, sizeof(float))),
-                      "volume " + path + " (" + dims_string(dims) + " " +
-                          info->component_type + ")");
+  require_host_memory(
+      n * (sizeof(float) + std::max(cs, sizeof(float))),
+      "volume " + path + " (" + dims_string(dims) + " " + info->component_type + ")");
 }
 
 Volume to_volume(const Image3& img) {
@@ -214,8 +226,8 @@ struct ScratchDir {
   fs::path path;
   ScratchDir() {
     static std::atomic<unsigned> counter{0};
-    path = fs::temp_directory_path() / ("fvr-io-" + std::to_string(::getpid()) + "-" +
-                                        std::to_string(counter.fetch_add(1)));
+    path = fs::temp_directory_path() /
+           ("fvr-io-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1)));
     fs::create_directories(path);
   }
   ~ScratchDir() {

@@ -54,8 +54,7 @@ void write_png_file(const std::vector<unsigned char>& pixels, int width, int hei
     rows[static_cast<std::size_t>(b)] =
         const_cast<png_bytep>(pixels.data() + row_bytes * static_cast<std::size_t>(b));
 
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> fp(std::fopen(path.c_str(), "wb"),
-                                                      &std::fclose);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> fp(std::fopen(path.c_str(), "wb"), &std::fclose);
   if (!fp) throw Error(std::string("cannot create the file: ") + std::strerror(errno));
   PngError err;
   PngWriter w;
@@ -72,6 +71,7 @@ void write_png_file(const std::vector<unsigned char>& pixels, int width, int hei
 
 void write_png(const std::vector<float>& values01, int width, int height, const std::string& path,
                int bits) {
+  check_writable(path);
   if (bits != 8 && bits != 16)
     throw Error(path + ": PNG bit depth must be 8 or 16, not " + std::to_string(bits));
   if (width <= 0 || height <= 0)

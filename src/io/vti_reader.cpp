@@ -47,7 +47,8 @@ std::vector<unsigned char> base64_decode(const char* p, const char* end, const s
     std::array<signed char, 256> t{};
     t.fill(-1);
     const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    for (int i = 0; i < 64; ++i) t[static_cast<unsigned char>(abc[i])] = static_cast<signed char>(i);
+    for (int i = 0; i < 64; ++i)
+      t[static_cast<unsigned char>(abc[i])] = static_cast<signed char>(i);
     return t;
   }();
   std::vector<unsigned char> out;
@@ -96,9 +97,8 @@ std::uint64_t read_word(const unsigned char* p, const Layout& l) {
 
 // Decodes one array's header + data (available bytes [p, p + avail)) into exactly `expected`
 // bytes. Returns a pointer to them: into `p` itself when uncompressed, else into `scratch`.
-const unsigned char* decode_payload(const unsigned char* p, std::size_t avail,
-                                    std::size_t expected, const Layout& l,
-                                    std::vector<unsigned char>& scratch) {
+const unsigned char* decode_payload(const unsigned char* p, std::size_t avail, std::size_t expected,
+                                    const Layout& l, std::vector<unsigned char>& scratch) {
   const std::size_t w = l.header64 ? 8 : 4;
   auto truncated = [&] { return Error(l.path + ": array data is truncated"); };
   if (avail < w) throw truncated();
@@ -114,8 +114,7 @@ const unsigned char* decode_payload(const unsigned char* p, std::size_t avail,
   const std::uint64_t nblocks = read_word(p, l), block = read_word(p + w, l),
                       last = read_word(p + 2 * w, l);
   if (nblocks > (avail - 3 * w) / w) throw truncated();
-  const std::uint64_t total =
-      nblocks == 0 ? 0 : (nblocks - 1) * block + (last != 0 ? last : block);
+  const std::uint64_t total = nblocks == 0 ? 0 : (nblocks - 1) * block + (last != 0 ? last : block);
   if (block == 0 && nblocks > 0) throw Error(l.path + ": zlib block size is 0");
   if (total != expected)
     throw Error(l.path + ": compressed array holds " + std::to_string(total) +
@@ -159,26 +158,26 @@ Volume read_vti(const std::string& path, VolumeFileInfo* info) {
       throw Error(path + ": read failed");
   }
 
-  // Appended raw data is not XML: parse the text before it, closed by hand.
-  std::string xml;
-  std::size_t appended = std::string::npos, appended_end = bytes.size();
+  // Appended raw data is not XML: parse the text before it, closed by hand. Without appended
+  // data the file is parsed in place (inline arrays can be most of a large file).
+  pugi::xml_document doc;
+  pugi::xml_parse_result parsed;
+  std::size_t appended = std::string::npos;
+  const std::size_t appended_end = bytes.size();
   const std::size_t tag = bytes.find("<AppendedData");
   if (tag != std::string::npos) {
     const std::size_t gt = bytes.find('>', tag);
     const std::size_t underscore = gt == std::string::npos ? gt : bytes.find('_', gt);
     if (underscore == std::string::npos) throw Error(path + ": malformed <AppendedData>");
     appended = underscore + 1;
-    xml = bytes.substr(0, gt + 1) + "</AppendedData></VTKFile>";
+    const std::string xml = bytes.substr(0, gt + 1) + "</AppendedData></VTKFile>";
+    parsed = doc.load_buffer(xml.data(), xml.size());
   } else {
-    xml = bytes;
+    parsed = doc.load_buffer_inplace(bytes.data(), bytes.size());
   }
-  pugi::xml_document doc;
-  const pugi::xml_parse_result parsed = doc.load_buffer(xml.data(), xml.size());
   if (!parsed)
     throw Error(path + ": not valid XML (" + parsed.description() + " at byte " +
                 std::to_string(parsed.offset) + ")");
-  xml.clear();
-  xml.shrink_to_fit();
 
   const pugi::xml_node root = doc.child("VTKFile");
   if (!root) throw Error(path + ": no <VTKFile> element");
@@ -205,7 +204,8 @@ Volume read_vti(const std::string& path, VolumeFileInfo* info) {
   const std::vector<double> whole = numbers(image.attribute("WholeExtent").as_string());
   if (whole.size() != 6) throw Error(path + ": WholeExtent must have 6 numbers");
   Volume v;
-  for (int d = 0; d < 3; ++d) v.dims[d] = static_cast<std::int64_t>(whole[2 * d + 1] - whole[2 * d]) + 1;
+  for (int d = 0; d < 3; ++d)
+    v.dims[d] = static_cast<std::int64_t>(whole[2 * d + 1] - whole[2 * d]) + 1;
   const std::vector<double> spacing = numbers(image.attribute("Spacing").as_string("1 1 1"));
   const std::vector<double> origin = numbers(image.attribute("Origin").as_string("0 0 0"));
   if (spacing.size() != 3 || origin.size() != 3)
@@ -271,8 +271,8 @@ Volume read_vti(const std::string& path, VolumeFileInfo* info) {
     info->components = 1;
   }
   // The float volume, plus one decoded piece in the file's type.
-  require_host_memory(n * (sizeof(float) + tsize),
-                      "volume " + path + " (" + dims_string(v.dims) + " " + scalar_name(*type) + ")");
+  require_host_memory(n * (sizeof(float) + tsize), "volume " + path + " (" + dims_string(v.dims) +
+                                                       " " + scalar_name(*type) + ")");
   v.data.assign(n, 0.0f);
   const bool swap = needs_swap(layout.big_endian);
 
@@ -309,7 +309,8 @@ Volume read_vti(const std::string& path, VolumeFileInfo* info) {
         if (!off) throw Error(path + ": appended array has no offset");
         const std::size_t start = appended + off.as_ullong();
         if (start >= appended_end) throw Error(path + ": appended array offset is past the end");
-        const std::string encoding = root.child("AppendedData").attribute("encoding").as_string("raw");
+        const std::string encoding =
+            root.child("AppendedData").attribute("encoding").as_string("raw");
         if (encoding == "raw") {
           raw = decode_payload(reinterpret_cast<const unsigned char*>(bytes.data()) + start,
                                appended_end - start, pn * tsize, layout, scratch);
