@@ -40,7 +40,7 @@ std::vector<std::string> split_list(const std::string& text, bool allow_x) {
 
 std::string count_text(std::size_t lo, std::size_t hi) {
   if (lo == hi) return std::to_string(lo) + (lo == 1 ? " number" : " numbers");
-  return std::to_string(lo) + " to " + std::to_string(hi) + " numbers";
+  return std::to_string(lo) + (hi == lo + 1 ? " or " : " to ") + std::to_string(hi) + " numbers";
 }
 
 // Saturating product, so that absurd dims give a memory error instead of wrapping around.
@@ -49,7 +49,8 @@ std::size_t voxel_count(const Dims3& d) {
   for (std::int64_t x : d) {
     if (x <= 0) return 0;
     auto ux = static_cast<std::size_t>(x);
-    if (n > std::numeric_limits<std::size_t>::max() / ux) return std::numeric_limits<std::size_t>::max();
+    if (n > std::numeric_limits<std::size_t>::max() / ux)
+      return std::numeric_limits<std::size_t>::max();
     n *= ux;
   }
   return n;
@@ -138,13 +139,15 @@ std::optional<PhantomInput> parse_phantom_input(const std::string& input) {
     p.n = v[0];
   }
   if (rest.empty())
-    throw Error("'" + input + "': name the phantom, e.g. phantom:gaussians or phantom:shepp-logan:256");
+    throw Error("'" + input +
+                "': name the phantom, e.g. phantom:gaussians or phantom:shepp-logan:256");
   p.name = rest;
   return p;
 }
 
 void add_input_options(CLI::App& app, InputArgs& args, const std::string& input_help) {
-  app.add_option("INPUT", args.input, input_help);
+  CLI::Option* in = app.add_option("INPUT", args.input, input_help);
+  if (!args.input.empty()) in->capture_default_str();
   args.raw_dims_option =
       app.add_option("--raw-dims", args.raw_dims,
                      "INPUT is headerless raw voxels of these dimensions (x fastest)")
@@ -206,7 +209,7 @@ LoadedInput load_input(const InputArgs& args, const RenderOptions* opt) {
     require_fits(dims, spacing, opt, args.input);
     in.volume = sample_phantom(ph, dims, spacing);
     in.phantom = std::move(ph);
-    in.info.format = "phantom (" + p->name + ", analytic)";
+    in.info.format = "analytic phantom";
     in.info.component_type = "float32";
     return in;
   }
@@ -223,13 +226,19 @@ void add_renderer_options(CLI::App& app, RendererArgs& a) {
       ->type_name("NAME")
       ->capture_default_str()
       ->group(g);
-  app.add_option("--backend", a.backend, "cpu or cuda")->type_name("NAME")->capture_default_str()->group(g);
+  app.add_option("--backend", a.backend, "cpu or cuda")
+      ->type_name("NAME")
+      ->capture_default_str()
+      ->group(g);
   app.add_option("--filter", a.filter,
                  "slice interpolation: nearest, trilinear, sinc[:W], cubic, kb[:W[:BETA]]")
       ->type_name("NAME")
       ->capture_default_str()
       ->group(g);
-  app.add_option("--pad", a.pad, "zero-padding factor, 1 to 8")->type_name("F")->capture_default_str()->group(g);
+  app.add_option("--pad", a.pad, "zero-padding factor, 1 to 8")
+      ->type_name("F")
+      ->capture_default_str()
+      ->group(g);
   app.add_flag("--no-compensation", a.no_compensation,
                "don't divide the volume by the filter's transform before the FFT")
       ->group(g);
@@ -270,7 +279,8 @@ RenderOptions make_render_options(const RendererArgs& a) {
   if (!a.size.empty()) {
     std::vector<std::int64_t> s = parse_integers(a.size, "--size", 1, 2, true);
     for (std::int64_t v : s)
-      if (v <= 0 || v > 16384) throw Error("--size: pixels per side must be 1 to 16384, got " + a.size);
+      if (v <= 0 || v > 16384)
+        throw Error("--size: pixels per side must be 1 to 16384, got " + a.size);
     o.detector.width = static_cast<int>(s[0]);
     o.detector.height = static_cast<int>(s.size() > 1 ? s[1] : s[0]);
   }

@@ -1,14 +1,13 @@
 #pragma once
 // Pieces every subcommand of `fvr` shares: list parsing, the INPUT argument (files, raw
 // layouts, built-in phantoms), the renderer options and small formatting helpers.
+#include <CLI/CLI.hpp>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "fvr/io.hpp"
 #include "fvr/phantom.hpp"
@@ -62,7 +61,7 @@ void add_input_options(CLI::App& app, InputArgs& args, const std::string& input_
 struct LoadedInput {
   Volume volume;
   VolumeFileInfo info;
-  std::string name;                ///< as the user gave it
+  std::string name;                 ///< as the user gave it
   std::optional<std::string> path;  ///< the file or folder read, if any
   std::optional<Phantom> phantom;   ///< for phantom inputs: the exact analytic phantom
 };

@@ -9,10 +9,10 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "cli/cli_common.hpp"
 #include "common/sysmem.hpp"
@@ -186,14 +186,13 @@ void bench_volume(const Volume& vol, const Phantom* phantom, const RenderOptions
   if (a.raycast) {
     if (!ray) ray = make_renderer(vol, ray_opt);
     res.raycast_description = ray->description();
+    // The check view doubles as the ray sum's warm-up.
+    ray->render(check, std::span<float>(out));
+    if (phantom) res.raycast_rel_l2 = relative_l2(out, ref);
     const int n = std::min(a.views, 3);
     for (const Mat3& v : turntable(n, kElevation)) {
       ray->render(v, std::span<float>(out));
       res.raycast_ms.samples.push_back(ray->times().total_ms);
-    }
-    if (phantom) {
-      ray->render(check, std::span<float>(out));
-      res.raycast_rel_l2 = relative_l2(out, ref);
     }
   }
 }
@@ -217,25 +216,28 @@ std::string memory_shortfall(const Dims3& dims, const Vec3& spacing, const Rende
   need += std::max(fourier, ray);
   const std::size_t avail = detail::available_host_memory();
   if (need <= avail) return "";
-  return "needs " + detail::format_bytes(need) + " of host memory, " +
-         detail::format_bytes(avail) + " available";
+  return "needs " + detail::format_bytes(need) + " of host memory, " + detail::format_bytes(avail) +
+         " available";
 }
 
 // Runs one size, turning a failure into a row that says why (and a non-zero exit).
 void bench_guarded(const Volume& vol, const Phantom* phantom, const RenderOptions& opt,
                    const BenchArgs& a, SizeResult& res, bool& failed) {
+  auto fail = [&](const std::string& why) {
+    SizeResult r;
+    r.label = res.label;
+    r.dims = vol.dims;
+    r.skipped = true;
+    r.reason = "failed: " + why;
+    res = std::move(r);
+    failed = true;
+  };
   try {
     bench_volume(vol, phantom, opt, a, res);
   } catch (const Error& e) {
-    res = SizeResult{res.label, vol.dims};
-    res.skipped = true;
-    res.reason = std::string("failed: ") + e.what();
-    failed = true;
+    fail(e.what());
   } catch (const std::bad_alloc&) {
-    res = SizeResult{res.label, vol.dims};
-    res.skipped = true;
-    res.reason = "failed: out of memory";
-    failed = true;
+    fail("out of memory");
   }
 }
 
@@ -247,7 +249,7 @@ std::string cell(const Stat& s, int digits = 2) {
 void print_table(const std::vector<SizeResult>& results, const RenderOptions& opt,
                  const BenchArgs& a) {
   const bool cuda = opt.backend == Backend::cuda;
-  std::vector<std::string> head = {"N", "prepare", "fft3d"};
+  std::vector<std::string> head = {"N", "construct", "prepare", "fft3d"};
   if (cuda) head.push_back("upload");
   for (const char* h : {"slice", "ifft2d", "crop", "view", "batch views/s"}) head.push_back(h);
   if (a.raycast) head.push_back("raycast view");
@@ -262,9 +264,11 @@ void print_table(const std::vector<SizeResult>& results, const RenderOptions& op
       skipped.push_back(r.label + (fail ? ": " : ": skipped: ") + r.reason);
       continue;
     }
-    std::vector<std::string> row = {r.label, cell(r.prepare_ms), cell(r.fft3d_ms)};
+    std::vector<std::string> row = {r.label, cell(r.construct_ms, 1), cell(r.prepare_ms),
+                                    cell(r.fft3d_ms)};
     if (cuda) row.push_back(cell(r.upload_ms));
-    for (const Stat* s : {&r.slice_ms, &r.ifft2d_ms, &r.crop_ms, &r.view_ms}) row.push_back(cell(*s, 3));
+    for (const Stat* s : {&r.slice_ms, &r.ifft2d_ms, &r.crop_ms, &r.view_ms})
+      row.push_back(cell(*s, 3));
     // Views per second: best from the fastest batch, median from the median batch.
     row.push_back(fixed(a.batch / r.batch_ms.min() * 1e3, 1) + "/" +
                   fixed(a.batch / r.batch_ms.median() * 1e3, 1));
@@ -367,39 +371,48 @@ int run_bench(const BenchArgs& a) {
   const bool have_input = !a.input.input.empty();
   if (!have_input) {
     sizes = parse_integers(a.sizes, "--sizes", 1, 64);
-    for (std::int64_t n : sizes)
-      if (n < 4 || n > 4096) throw Error("--sizes: sizes must be 4 to 4096 voxels, got " + std::to_string(n));
+    for (std::int64_t n : sizes) {
+      if (n < 4 || n > 4096)
+        throw Error("--sizes: sizes must be 4 to 4096 voxels, got " + std::to_string(n));
+      gaussian_phantom({n, n, n}, {1, 1, 1});  // throws now, not mid-table, if n is too small
+    }
   }
   if (!a.json.empty()) check_writable(a.json);
   if (opt.backend == Backend::cuda && !backend_available(Backend::cuda))
     throw Error("the CUDA backend is not available in this build or on this machine");
 
+  std::optional<LoadedInput> in;
+  if (have_input) in = load_input(a.input, &opt);  // before any output: errors print alone
+
   const int threads = detail::resolve_threads(opt.threads);
   if (!a.quiet) {
-    std::cout << "fvr bench: fourier/" << backend_name(opt.backend) << ", filter "
-              << filter_name(opt.filter) << (opt.compensate ? "" : " uncompensated") << ", pad "
-              << opt.pad << ", " << threads << " CPU threads\n"
-              << "device: " << device_text(opt.backend) << "\n"
-              << "ms as min/median: preparation over " << a.repeats << " constructions, per view over "
-              << a.views << " turntable views (elevation " << kElevation << "), batches of "
-              << a.batch << " views (" << a.repeats << " runs)\n"
-              << "rel L2: one view (azimuth " << kCheckAzimuth << ", elevation " << kCheckElevation
-              << ") against " << (have_input && !is_phantom_input(a.input) ? "the ray sum" : "the exact analytic projection")
-              << "\n"
-              << std::flush;
+    std::cout
+        << "fvr bench: fourier/" << backend_name(opt.backend) << ", filter "
+        << filter_name(opt.filter) << (opt.compensate ? "" : " uncompensated") << ", pad "
+        << opt.pad << ", " << threads << " CPU threads\n"
+        << "device: " << device_text(opt.backend) << "\n"
+        << "ms as min/median; construct = make_renderer() in all (planning included), of which\n"
+        << "prepare = padding and compensation, fft3d = the 3D FFT; preparation over " << a.repeats
+        << " constructions, per view over " << a.views << " turntable views (elevation "
+        << kElevation << "), batches of " << a.batch << " views (" << a.repeats << " runs)\n"
+        << "rel L2: one view (azimuth " << kCheckAzimuth << ", elevation " << kCheckElevation
+        << ") against "
+        << (have_input && !is_phantom_input(a.input) ? "the ray sum"
+                                                     : "the exact analytic projection")
+        << "\n"
+        << std::flush;
   }
 
   std::vector<SizeResult> results;
   bool failed = false;
-  if (have_input) {
-    LoadedInput in = load_input(a.input, &opt);
+  if (in) {
     SizeResult res;
-    res.label = in.name;
-    res.dims = in.volume.dims;
-    res.reason = memory_shortfall(in.volume.dims, in.volume.spacing, opt, a, true, !in.phantom);
+    res.label = in->name;
+    res.dims = in->volume.dims;
+    res.reason = memory_shortfall(in->volume.dims, in->volume.spacing, opt, a, true, !in->phantom);
     res.skipped = !res.reason.empty();
     if (!res.skipped)
-      bench_guarded(in.volume, in.phantom ? &*in.phantom : nullptr, opt, a, res, failed);
+      bench_guarded(in->volume, in->phantom ? &*in->phantom : nullptr, opt, a, res, failed);
     results.push_back(std::move(res));
   } else {
     for (std::int64_t n : sizes) {
@@ -424,8 +437,10 @@ int run_bench(const BenchArgs& a) {
       if (r.skipped) continue;
       std::cout << "renderer " << r.label << ": " << r.description << "\n";
       if (r.rel_l2 > kSuspectError || !std::isfinite(r.rel_l2))
-        std::cout << "warning: size " << r.label << " renders with a large error ("
-                  << r.rel_l2 << "): its timings are not meaningful\n";
+        std::cout
+            << "warning: size " << r.label << " renders with a large error (" << r.rel_l2
+            << " against the " << r.reference
+            << "); check the images before trusting the timings (sharp-edged volumes err more)\n";
     }
   }
 
@@ -472,7 +487,9 @@ Command add_bench_command(CLI::App& parent) {
   app->add_option("--sizes", a->sizes, "phantom sizes N (N^3 voxels)")
       ->type_name("N,N,...")
       ->capture_default_str();
-  app->add_option("--views", a->views, "timed single views per size")->type_name("N")->capture_default_str();
+  app->add_option("--views", a->views, "timed single views per size")
+      ->type_name("N")
+      ->capture_default_str();
   app->add_option("--repeats", a->repeats, "renderer constructions and batch runs per size")
       ->type_name("N")
       ->capture_default_str();
@@ -487,13 +504,20 @@ Command add_bench_command(CLI::App& parent) {
   // The renderer options that make sense for timing the Fourier renderer.
   const std::string g = "Renderer";
   RendererArgs& r = a->renderer;
-  app->add_option("--backend", r.backend, "cpu or cuda")->type_name("NAME")->capture_default_str()->group(g);
+  app->add_option("--backend", r.backend, "cpu or cuda")
+      ->type_name("NAME")
+      ->capture_default_str()
+      ->group(g);
   app->add_option("--filter", r.filter, "nearest, trilinear, sinc[:W], cubic, kb[:W[:BETA]]")
       ->type_name("NAME")
       ->capture_default_str()
       ->group(g);
-  app->add_option("--pad", r.pad, "zero-padding factor, 1 to 8")->type_name("F")->capture_default_str()->group(g);
-  app->add_flag("--no-compensation", r.no_compensation, "skip the filter pre-compensation")->group(g);
+  app->add_option("--pad", r.pad, "zero-padding factor, 1 to 8")
+      ->type_name("F")
+      ->capture_default_str()
+      ->group(g);
+  app->add_flag("--no-compensation", r.no_compensation, "skip the filter pre-compensation")
+      ->group(g);
   app->add_flag("--full-period", r.full_period, "inverse FFT over the padded extent")->group(g);
   app->add_option("--size", r.size, "detector pixels (default: the volume's extent)")
       ->type_name("WxH|N")

@@ -19,10 +19,12 @@ struct InfoArgs {
   RendererArgs renderer;
 };
 
-void print_row(const std::string& key, const std::string& value, int indent = 0) {
-  std::string k = std::string(static_cast<std::size_t>(indent), ' ') + key + ":";
+// Everything goes to `os` first and is printed at the end, so that an error prints only its line.
+void print_row(std::ostream& os, const std::string& key, const std::string& value, int indent = 0) {
+  std::string k =
+      std::string(static_cast<std::size_t>(indent), ' ') + key + (key.empty() ? "" : ":");
   if (k.size() < 18) k.resize(18, ' ');
-  std::cout << k << " " << value << "\n";
+  os << k << " " << value << "\n";
 }
 
 std::string matrix_row(const Mat3& m, int r) {
@@ -32,20 +34,20 @@ std::string matrix_row(const Mat3& m, int r) {
   return os.str();
 }
 
-void print_volume(const LoadedInput& in, const RenderOptions& opt) {
+void print_volume(std::ostream& os, const LoadedInput& in, const RenderOptions& opt) {
   const Volume& v = in.volume;
-  print_row("input", in.name);
-  print_row("format", in.info.format);
-  print_row("component type", in.info.component_type +
-                                  (in.info.components > 1
-                                       ? " (" + std::to_string(in.info.components) + " components)"
-                                       : ""));
-  print_row("dims", dims_text(v.dims) + " voxels");
-  print_row("spacing", vec_text(v.spacing));
-  print_row("origin", vec_text(v.origin));
-  for (int r = 0; r < 3; ++r) print_row(r == 0 ? "direction" : "", matrix_row(v.direction, r));
+  print_row(os, "input", in.name);
+  print_row(os, "format", in.info.format);
+  print_row(os, "component type",
+            in.info.component_type +
+                (in.info.components > 1 ? " (" + std::to_string(in.info.components) + " components)"
+                                        : ""));
+  print_row(os, "dims", dims_text(v.dims) + " voxels");
+  print_row(os, "spacing", vec_text(v.spacing));
+  print_row(os, "origin", vec_text(v.origin));
+  for (int r = 0; r < 3; ++r) print_row(os, r == 0 ? "direction" : "", matrix_row(v.direction, r));
   Vec3 e = physical_extent(v);
-  print_row("extent", vec_text(e));
+  print_row(os, "extent", vec_text(e));
 
   double lo = std::numeric_limits<double>::infinity(), hi = -lo, sum = 0.0;
   for (float x : v.data) {
@@ -57,52 +59,56 @@ void print_volume(const LoadedInput& in, const RenderOptions& opt) {
   vr.precision(6);
   vr << "min " << lo << ", max " << hi << ", mean "
      << (v.data.empty() ? 0.0 : sum / static_cast<double>(v.data.size()));
-  print_row("values", vr.str());
+  print_row(os, "values", vr.str());
 
   const Detector d = resolve_detector(opt.detector, v);
   std::ostringstream ds;
   ds.precision(6);
   ds << d.width << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
-  print_row("detector", ds.str());
+  print_row(os, "detector", ds.str());
 
   const MemoryPlan m = plan_memory(v.dims, v.spacing, opt);
-  std::cout << "memory (" << method_name(opt.method) << "/" << backend_name(opt.backend);
-  if (opt.method == Method::fourier) std::cout << ", " << filter_name(opt.filter) << ", pad " << opt.pad;
-  std::cout << (opt.backend == Backend::cuda ? ", device memory" : "") << "):\n";
+  os << "memory (" << method_name(opt.method) << "/" << backend_name(opt.backend);
+  if (opt.method == Method::fourier) os << ", " << filter_name(opt.filter) << ", pad " << opt.pad;
+  os << (opt.backend == Backend::cuda ? ", device memory" : "") << "):\n";
   using detail::format_bytes;
   if (opt.method == Method::fourier) {
-    print_row("padded grid", dims_text(m.padded), 2);
-    print_row("image FFT", std::to_string(m.fft_width) + " x " + std::to_string(m.fft_height), 2);
-  }
-  print_row("volume", format_bytes(m.volume_bytes), 2);
-  if (opt.method == Method::fourier) {
-    print_row("spectrum", format_bytes(m.spectrum_bytes), 2);
-    print_row("per view", format_bytes(m.per_view_bytes), 2);
-  }
-  print_row("total", format_bytes(m.total_bytes), 2);
-  const std::size_t avail = detail::available_host_memory();
-  print_row("available host", format_bytes(avail), 2);
-  if (opt.backend == Backend::cpu)
-    print_row("fits", m.total_bytes <= avail ? "yes" : "no: " + format_bytes(m.total_bytes - avail) +
-                                                          " short",
+    print_row(os, "padded grid", dims_text(m.padded), 2);
+    print_row(os, "image FFT", std::to_string(m.fft_width) + " x " + std::to_string(m.fft_height),
               2);
+  }
+  print_row(os, "volume", format_bytes(m.volume_bytes), 2);
+  if (opt.method == Method::fourier) {
+    print_row(os, "spectrum", format_bytes(m.spectrum_bytes), 2);
+    print_row(os, "per view", format_bytes(m.per_view_bytes), 2);
+  }
+  print_row(os, "total", format_bytes(m.total_bytes), 2);
+  const std::size_t avail = detail::available_host_memory();
+  print_row(os, "available host", format_bytes(avail), 2);
+  if (opt.backend == Backend::cpu)
+    print_row(
+        os, "fits",
+        m.total_bytes <= avail ? "yes" : "no: " + format_bytes(m.total_bytes - avail) + " short",
+        2);
   else
-    print_row("fits", "checked against the device when rendering", 2);
+    print_row(os, "fits", "checked against the device when rendering", 2);
 }
 
 int run_info(const InfoArgs& a) {
+  std::ostringstream os;
   if (!a.input.input.empty() || !a.input.raw_dims.empty()) {
     const RenderOptions opt = make_render_options(a.renderer);
     LoadedInput in = load_input(a.input, nullptr);
-    print_volume(in, opt);
+    print_volume(os, in, opt);
   }
-  std::cout << "build:\n";
+  os << "build:\n";
   std::istringstream bi(build_info());
   for (std::string line; std::getline(bi, line);)
-    if (!line.empty()) std::cout << "  " << line << "\n";
-  std::cout << "backends:\n";
+    if (!line.empty()) os << "  " << line << "\n";
+  os << "backends:\n";
   for (Backend b : {Backend::cpu, Backend::cuda})
-    print_row(backend_name(b), backend_available(b) ? "available" : "not available", 2);
+    print_row(os, backend_name(b), backend_available(b) ? "available" : "not available", 2);
+  std::cout << os.str();
   return 0;
 }
 

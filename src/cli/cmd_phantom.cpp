@@ -26,7 +26,8 @@ int run_phantom(const PhantomArgs& a) {
     dims = {d[0], d[1], d[2]};
   }
   for (std::int64_t d : dims)
-    if (d < 2 || d > 4096) throw Error("phantom dimensions must be 2 to 4096 voxels, got " + dims_text(dims));
+    if (d < 2 || d > 4096)
+      throw Error("phantom dimensions must be 2 to 4096 voxels, got " + dims_text(dims));
   Vec3 spacing{1.0, 1.0, 1.0};
   if (!a.spacing.empty()) {
     std::vector<double> s = parse_numbers(a.spacing, "--spacing", 1, 3);
@@ -36,9 +37,8 @@ int run_phantom(const PhantomArgs& a) {
   }
   check_writable(a.output);
   Phantom ph = make_phantom(a.name, dims, spacing);
-  detail::require_host_memory(
-      float_bytes(static_cast<std::size_t>(dims[0] * dims[1] * dims[2])),
-      "the phantom (" + dims_text(dims) + ")");
+  detail::require_host_memory(float_bytes(static_cast<std::size_t>(dims[0] * dims[1] * dims[2])),
+                              "the phantom (" + dims_text(dims) + ")");
   Volume v = sample_phantom(ph, dims, spacing);
   write_volume(v, a.output);
   if (!a.quiet)
@@ -53,7 +53,8 @@ Command add_phantom_command(CLI::App& parent) {
   auto a = std::make_shared<PhantomArgs>();
   CLI::App* app = parent.add_subcommand("phantom", "Write an analytic phantom as a volume file");
   app->add_option("NAME", a->name, "gaussians or shepp-logan")->required();
-  app->add_option("-o,--output", a->output, "volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .raw)")
+  app->add_option("-o,--output", a->output,
+                  "volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .raw)")
       ->type_name("OUT")
       ->required();
   CLI::Option* size =

@@ -107,8 +107,7 @@ std::vector<Mat3> collect_views(const RenderArgs& a) {
 }
 
 // Replaces the first "{}", "%d" or "%0Nd" in `pattern` by the index; false if none.
-bool substitute_index(const std::string& pattern, std::size_t index, int width,
-                      std::string* out) {
+bool substitute_index(const std::string& pattern, std::size_t index, int width, std::string* out) {
   auto padded = [&](int w) {
     std::string s = std::to_string(index);
     if (static_cast<int>(s.size()) < w) s.insert(0, static_cast<std::size_t>(w) - s.size(), '0');
@@ -200,14 +199,14 @@ int run_render(RenderArgs& a) {
     map.mu = a.mu;
   }
   map.invert = a.invert;
-  if (!png && (a.map_opt->count() || a.exp_opt->count() || a.invert_opt->count() ||
-               a.bits_opt->count()))
+  if (!png &&
+      (a.map_opt->count() || a.exp_opt->count() || a.invert_opt->count() || a.bits_opt->count()))
     throw Error("--map, --exp, --invert and --bits apply to PNG output only; '" + a.output +
                 "' gets the float32 line integrals");
 
   std::vector<Mat3> views = collect_views(a);
-  const std::vector<std::string> names = png ? png_names(a.output, views.size())
-                                             : std::vector<std::string>{a.output};
+  const std::vector<std::string> names =
+      png ? png_names(a.output, views.size()) : std::vector<std::string>{a.output};
   std::optional<std::string> input_path;
   if (!is_phantom_input(a.input)) input_path = a.input.input;
   for (const std::string& n : names) check_output_path(n, input_path);
@@ -219,6 +218,7 @@ int run_render(RenderArgs& a) {
   auto t_prep = Clock::now();
   std::unique_ptr<Renderer> renderer = make_renderer(in.volume, opt);
   const double prep_ms = ms_since(t_prep);
+  const Dims3 in_dims = in.volume.dims;
   in.volume = Volume{};  // the renderer holds what it needs; give the memory back
 
   const Detector det = renderer->detector();
@@ -232,8 +232,9 @@ int run_render(RenderArgs& a) {
   const bool show = views.size() > 1 && (a.progress || (!a.quiet && isatty(STDERR_FILENO)));
   std::size_t chunk = views.size();
   if (show) {
-    const std::size_t base =
-        opt.backend == Backend::cpu ? static_cast<std::size_t>(detail::resolve_threads(opt.threads)) : 32;
+    const std::size_t base = opt.backend == Backend::cpu
+                                 ? static_cast<std::size_t>(detail::resolve_threads(opt.threads))
+                                 : 32;
     std::size_t rounds = std::max<std::size_t>(1, views.size() / (base * 50));
     chunk = std::min(views.size(), base * rounds);
   }
@@ -254,34 +255,36 @@ int run_render(RenderArgs& a) {
     const IntensityMap m = views.size() > 1 ? joint_map(pixels, map) : map;
     std::vector<float> one(per_view);
     for (std::size_t v = 0; v < views.size(); ++v) {
-      std::copy_n(pixels.begin() + static_cast<std::ptrdiff_t>(v * per_view), per_view, one.begin());
+      std::copy_n(pixels.begin() + static_cast<std::ptrdiff_t>(v * per_view), per_view,
+                  one.begin());
       write_png(map_intensity(one, m), det.width, det.height, names[v], a.bits);
     }
   } else if (views.size() == 1) {
     Image img{det.width, det.height, det.du, det.dv, std::move(pixels)};
     write_image(img, a.output);
   } else {
-    ImageStack s{det.width, det.height, static_cast<int>(views.size()), det.du, det.dv,
-                 std::move(pixels)};
+    ImageStack s{det.width, det.height, static_cast<int>(views.size()),
+                 det.du,    det.dv,     std::move(pixels)};
     write_stack(s, a.output);
   }
   const double write_ms = ms_since(t_write);
 
   if (!a.quiet) {
-    std::cout << "input:    " << in.name << " (" << in.info.format << ")\n"
+    std::cout << "input:    " << in.name << " (" << in.info.format << ", " << in.info.component_type
+              << ", " << dims_text(in_dims) << ")\n"
               << "renderer: " << renderer->description() << "\n"
               << "views:    " << views.size() << " of " << det.width << " x " << det.height
               << " pixels (" << det.du << " x " << det.dv << " per pixel)\n"
-              << "time:     prepare " << fixed(prep_ms, 1) << " ms, render "
-              << fixed(render_ms, 1) << " ms (" << fixed(render_ms / views.size(), 2)
-              << " ms per view), write " << fixed(write_ms, 1) << " ms\n";
-    if (names.size() == 1)
+              << "time:     prepare " << fixed(prep_ms, 1) << " ms, render " << fixed(render_ms, 1)
+              << " ms (" << fixed(render_ms / views.size(), 2) << " ms per view), write "
+              << fixed(write_ms, 1) << " ms\n";
+    if (!png && views.size() > 1)
+      std::cout << "wrote:    " << a.output << " (a stack of " << views.size() << " images)\n";
+    else if (names.size() == 1)
       std::cout << "wrote:    " << names[0] << "\n";
-    else if (png)
+    else
       std::cout << "wrote:    " << names.size() << " files, " << names.front() << " .. "
                 << names.back() << "\n";
-    else
-      std::cout << "wrote:    " << a.output << " (a stack of " << views.size() << " images)\n";
   }
   return 0;
 }
@@ -290,9 +293,10 @@ int run_render(RenderArgs& a) {
 
 Command add_render_command(CLI::App& parent) {
   auto a = std::make_shared<RenderArgs>();
-  CLI::App* app = parent.add_subcommand(
-      "render", "Render projections (line integrals) of a volume or phantom");
+  CLI::App* app =
+      parent.add_subcommand("render", "Render projections (line integrals) of a volume or phantom");
   a->app = app;
+  a->input.input = "phantom:shepp-logan:128";
   app->footer(
       "\nINPUT: a volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff .vtk .vti), a DICOM\n"
       "folder, headerless raw with --raw-dims, or phantom:NAME[:N] (gaussians, shepp-logan;\n"
@@ -302,14 +306,16 @@ Command add_render_command(CLI::App& parent) {
       "fill a {} or %d in OUT) or .nrrd .nhdr .mha .mhd .tif .tiff (float32 line integrals;\n"
       "several views make one stack).");
   add_input_options(*app, a->input, "volume file or folder, or phantom:NAME[:N]");
-  app->add_option("-o,--output", a->output, "output image")->type_name("OUT")->capture_default_str();
+  app->add_option("-o,--output", a->output, "output image")
+      ->type_name("OUT")
+      ->capture_default_str();
 
   const std::string gv = "Views";
-  a->view_opt = app->add_option("--view", a->views,
-                                "azimuth, elevation and roll in degrees (repeatable)")
-                    ->type_name("AZ,EL[,ROLL]")
-                    ->allow_extra_args(false)
-                    ->group(gv);
+  a->view_opt =
+      app->add_option("--view", a->views, "azimuth, elevation and roll in degrees (repeatable)")
+          ->type_name("AZ,EL[,ROLL]")
+          ->allow_extra_args(false)
+          ->group(gv);
   a->euler_opt = app->add_option("--euler", a->eulers, "ZYZ Euler angles in degrees (repeatable)")
                      ->type_name("A,B,G")
                      ->allow_extra_args(false)
@@ -332,19 +338,19 @@ Command add_render_command(CLI::App& parent) {
                       "text file of rotation matrices, 9 numbers (row-major) per view")
           ->type_name("FILE")
           ->group(gv);
-  app->add_flag("--world", a->world,
-                "views are in the header's world axes, not the voxel grid's")
+  app->add_flag("--world", a->world, "views are in the header's world axes, not the voxel grid's")
       ->group(gv);
 
   add_renderer_options(*app, a->renderer);
 
   const std::string go = "PNG output";
-  a->map_opt = app->add_option("--map", a->map,
-                               "intensity mapping: auto[:LO,HI] (percentiles, default 0.5,99.5; one "
-                               "range for all views), scale:K, window:W,L")
-                   ->type_name("MODE")
-                   ->capture_default_str()
-                   ->group(go);
+  a->map_opt =
+      app->add_option("--map", a->map,
+                      "intensity mapping: auto[:LO,HI] (percentiles, default 0.5,99.5; one "
+                      "range for all views), scale:K, window:W,L")
+          ->type_name("MODE")
+          ->capture_default_str()
+          ->group(go);
   a->exp_opt = app->add_option("--exp", a->mu,
                                "show transmission exp(-MU x) like an X-ray film (MU default 1)")
                    ->type_name("[MU]")
@@ -354,8 +360,9 @@ Command add_render_command(CLI::App& parent) {
                     ->check(CLI::IsMember({8, 16}))
                     ->capture_default_str()
                     ->group(go);
-  app->add_flag("--progress", a->progress,
-                "show a progress bar (default: when stderr is a terminal and there are several views)");
+  app->add_flag(
+      "--progress", a->progress,
+      "show a progress bar (default: when stderr is a terminal and there are several views)");
   app->add_flag("-q,--quiet", a->quiet, "print no summary");
   return {app, [a] { return run_render(*a); }};
 }

@@ -59,9 +59,10 @@ std::vector<std::string> normalise(int argc, char** argv) {
 }
 
 int run(int argc, char** argv) {
-  CLI::App app{"fvr: Fourier volume rendering. Renders X-ray-like projections (line integrals)\n"
-               "of 3D volumes through the projection-slice theorem.",
-               "fvr"};
+  CLI::App app{
+      "fvr: Fourier volume rendering. Renders X-ray-like projections (line integrals)\n"
+      "of 3D volumes through the projection-slice theorem.",
+      "fvr"};
   app.set_version_flag("--version", FVR_VERSION);
   app.require_subcommand(1);
   app.footer("\nRun 'fvr COMMAND --help' for a command's options.");

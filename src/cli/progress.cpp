@@ -41,8 +41,8 @@ void Progress::draw(std::size_t done) {
   bar.resize(kWidth, '.');
   std::fprintf(stderr, "\r[%s] %zu/%zu %s  %.1f s", bar.c_str(), done, total_, what_.c_str(), secs);
   if (done > 0 && done < total_)
-    std::fprintf(stderr, ", %.0f s left ", secs / static_cast<double>(done) *
-                                              static_cast<double>(total_ - done));
+    std::fprintf(stderr, ", %.0f s left ",
+                 secs / static_cast<double>(done) * static_cast<double>(total_ - done));
   else
     std::fputs("          ", stderr);  // clears the tail of a longer previous line
   std::fflush(stderr);

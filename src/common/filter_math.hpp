@@ -64,11 +64,16 @@ FVR_HD float kernel_weight(FilterKind kind, float width, float beta, float t) {
   return 0.0f;
 }
 
+// floor() to int for |x| < 2^31. Without SSE4.1, floorf is a library call on x86-64 and
+// dominated the slice loop; this is two instructions.
+FVR_HD int floor_int(float x) {
+  int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i) ? 1 : 0);
+}
+
 // First sample touched by a kernel of `width` centred at continuous coordinate g: taps are
 // first .. first + taps - 1 with taps = ceil(width); they cover every j with |g - j| < width/2.
-FVR_HD int first_tap(float g, float width) {
-  return static_cast<int>(floorf(g - 0.5f * width)) + 1;
-}
+FVR_HD int first_tap(float g, float width) { return floor_int(g - 0.5f * width) + 1; }
 
 // Host-side, double precision: the continuous Fourier transform H(x) = int h(t) e^{-2 pi i x t} dt
 // of each kernel (real and even). Closed forms where they exist, else Simpson's rule.

@@ -4,7 +4,10 @@
 // the volume never changes which samples are taken.
 #include <cmath>
 
+#include "common/filter_math.hpp"
 #include "common/hd.hpp"
+#include "fvr/geometry.hpp"
+#include "fvr/types.hpp"
 
 namespace fvr::math {
 
@@ -20,9 +23,8 @@ struct RayGeometry {
 // Trilinear sample of a volume with zero outside, at continuous index (x, y, z).
 template <class Fetch>
 FVR_HD float trilinear_zero(const Fetch& at, int nx, int ny, int nz, float x, float y, float z) {
-  float fx = floorf(x), fy = floorf(y), fz = floorf(z);
-  int i = static_cast<int>(fx), j = static_cast<int>(fy), k = static_cast<int>(fz);
-  float ax = x - fx, ay = y - fy, az = z - fz;
+  int i = floor_int(x), j = floor_int(y), k = floor_int(z);
+  float ax = x - static_cast<float>(i), ay = y - static_cast<float>(j), az = z - static_cast<float>(k);
   float acc = 0.f;
   for (int dz = 0; dz < 2; ++dz) {
     int kk = k + dz;
@@ -73,6 +75,30 @@ FVR_HD float ray_sum(const Fetch& at, const RayGeometry& g, int a, int b) {
                           o[2] + t * g.d[2]);
   }
   return acc * g.step;
+}
+
+// Host side: the constants of view r (already validated) for a volume of `dims` and `spacing`,
+// rotation centre `centre` (voxel index), detector `d` (resolved) and physical step `step`.
+inline RayGeometry make_ray_geometry(const Mat3& r, const Dims3& dims, const Vec3& spacing,
+                                     const Vec3& centre, const Detector& d, double step) {
+  RayGeometry g{};
+  for (int i = 0; i < 3; ++i) {
+    // Index units per physical unit along each axis.
+    double inv = 1.0 / spacing[i];
+    g.u[i] = static_cast<float>(r[3 * i + 0] * inv);
+    g.v[i] = static_cast<float>(r[3 * i + 1] * inv);
+    g.d[i] = static_cast<float>(r[3 * i + 2] * inv);
+    g.c[i] = static_cast<float>(centre[i]);
+  }
+  g.du = static_cast<float>(d.du);
+  g.dv = static_cast<float>(d.dv);
+  g.half_w = d.width / 2;
+  g.half_h = d.height / 2;
+  g.step = static_cast<float>(step);
+  g.nx = static_cast<int>(dims[0]);
+  g.ny = static_cast<int>(dims[1]);
+  g.nz = static_cast<int>(dims[2]);
+  return g;
 }
 
 }  // namespace fvr::math

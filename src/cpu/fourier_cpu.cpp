@@ -199,6 +199,19 @@ class FourierCpu final : public Renderer {
 
   // The half-plane slice in FFTW's c2r layout: row q (wrapped), columns p = 0..mu/2.
   void fill_slice(const math::SliceGeometry& g, fftwf_complex* slice, int threads) const {
+    switch (plan_.filter.taps) {  // the common tap counts with their weights in registers
+      case 1: return fill_slice_n<1>(g, slice, threads);
+      case 2: return fill_slice_n<2>(g, slice, threads);
+      case 4: return fill_slice_n<4>(g, slice, threads);
+      case 5: return fill_slice_n<5>(g, slice, threads);
+      case 6: return fill_slice_n<6>(g, slice, threads);
+      case 8: return fill_slice_n<8>(g, slice, threads);
+      default: return fill_slice_n<0>(g, slice, threads);
+    }
+  }
+
+  template <int kTaps>
+  void fill_slice_n(const math::SliceGeometry& g, fftwf_complex* slice, int threads) const {
     const int hu = plan_.mu / 2 + 1, mv = plan_.mv;
     auto* out = reinterpret_cast<math::cf32*>(slice);
     const math::SpectrumLayout L = layout_;
@@ -207,7 +220,7 @@ class FourierCpu final : public Renderer {
     for (int q = 0; q < mv; ++q) {
       int qc = q < mv / 2 ? q : q - mv;
       math::cf32* dst = out + static_cast<std::size_t>(q) * hu;
-      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample(spec_, L, f, g, p, qc);
+      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample_n<kTaps>(spec_, L, f, g, p, qc);
     }
   }
 

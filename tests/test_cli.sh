@@ -1,0 +1,204 @@
+#!/usr/bin/env bash
+# End-to-end tests of the fvr command: bash test_cli.sh FVR_BINARY TEMP_DIR
+# Prints one line per case and "N passed, M failed"; exits non-zero on any failure.
+set -u
+if [ $# -ne 2 ]; then
+  echo "usage: $0 FVR_BINARY TEMP_DIR" >&2
+  exit 2
+fi
+FVR=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
+TMP=$2
+rm -rf "$TMP"
+mkdir -p "$TMP/in" "$TMP/out" || exit 2
+cd "$TMP" || exit 2
+
+pass=0
+fail=0
+ok() { echo "ok    $1"; pass=$((pass + 1)); }
+bad() { echo "FAIL  $1: $2"; fail=$((fail + 1)); }
+
+fresh_out() { rm -rf out; mkdir out; }
+
+# expect_error NAME PATTERN COMMAND...: a non-zero exit, exactly one stderr line
+# "fvr: error: ..." containing PATTERN (grep -E, case-insensitive), nothing on stdout and
+# nothing at all left in out/.
+expect_error() {
+  local name=$1 pattern=$2
+  shift 2
+  fresh_out
+  "$@" >stdout.txt 2>stderr.txt
+  local rc=$?
+  local lines
+  lines=$(wc -l <stderr.txt)
+  if [ $rc -eq 0 ]; then
+    bad "$name" "exit code 0"
+  elif [ "$lines" -ne 1 ] || ! grep -q '^fvr: error: ' stderr.txt; then
+    bad "$name" "stderr is not one error line: $(head -c 300 stderr.txt)"
+  elif ! grep -qiE "$pattern" stderr.txt; then
+    bad "$name" "message lacks '$pattern': $(cat stderr.txt)"
+  elif [ -s stdout.txt ]; then
+    bad "$name" "printed on stdout: $(head -c 200 stdout.txt)"
+  elif [ -n "$(ls -A out)" ]; then
+    bad "$name" "left files: $(ls -A out | tr '\n' ' ')"
+  else
+    ok "$name (rc $rc: $(cut -c1-100 stderr.txt))"
+  fi
+}
+
+# expect_ok NAME COMMAND...: exit 0 and nothing on stderr.
+expect_ok() {
+  local name=$1
+  shift
+  "$@" >stdout.txt 2>stderr.txt
+  local rc=$?
+  if [ $rc -ne 0 ]; then
+    bad "$name" "exit code $rc: $(head -c 300 stderr.txt)"
+    return 1
+  fi
+  if [ -s stderr.txt ]; then
+    bad "$name" "stderr: $(head -c 300 stderr.txt)"
+    return 1
+  fi
+  return 0
+}
+
+is_png() { [ "$(od -An -tx1 -N8 "$1" 2>/dev/null | tr -d ' \n')" = "89504e470d0a1a0a" ]; }
+
+# ---- inputs ------------------------------------------------------------------------------------
+python3 - <<'EOF' || exit 2
+import struct
+v = [0.0] * 64
+open("in/good.raw", "wb").write(struct.pack("<64f", *[float(i % 7) for i in range(64)]))
+v[21] = float("nan")
+open("in/nan.raw", "wb").write(struct.pack("<64f", *v))
+open("in/short.raw", "wb").write(b"\0" * 100)
+EOF
+echo "not a volume" >in/volume.xyz
+mkdir -p in/no_dicom && echo "hello" >in/no_dicom/readme.txt
+printf '1 0 0\n0 2 0\n0 0 1\n' >in/skewed.txt
+printf '# a reflection\n1 0 0  0 1 0  0 0 -1\n' >in/reflection.txt
+printf '1,0,0, 0,1,0, 0,0,1\n0 0 1 1 0 0 0 1 0\n' >in/two.txt
+if ! "$FVR" phantom gaussians --size 32 -o in/p.nrrd -q; then
+  echo "FAIL  setup: fvr phantom could not write in/p.nrrd"
+  echo "0 passed, 1 failed"
+  exit 1
+fi
+sum_before=$(sha256sum in/p.nrrd | cut -d' ' -f1)
+
+# ---- errors: one line, non-zero exit, no output ----------------------------------------------
+expect_error "missing input file" "nope" "$FVR" render in/nope.nrrd -o out/a.png
+if [ "$(id -u)" -ne 0 ]; then
+  cp in/p.nrrd in/locked.nrrd && chmod 000 in/locked.nrrd
+  expect_error "unreadable input file" "locked" "$FVR" render in/locked.nrrd -o out/a.png
+  chmod 644 in/locked.nrrd
+else
+  echo "skip  unreadable input file (running as root, which reads anyway)"
+fi
+expect_error "folder without DICOM" "dicom" "$FVR" render in/no_dicom -o out/a.png
+expect_error "unknown input extension" "xyz" "$FVR" render in/volume.xyz -o out/a.png
+expect_error "unknown output extension" "extension" "$FVR" render phantom:gaussians:32 -o out/a.xyz
+expect_error "raw size mismatch" "bytes" "$FVR" render in/short.raw --raw-dims 4,4,4 -o out/a.png
+expect_error "zero raw dims" "positive" "$FVR" render in/good.raw --raw-dims 0,4,4 -o out/a.png
+expect_error "negative raw dims" "positive" "$FVR" render in/good.raw --raw-dims 4,-4,4 -o out/a.png
+expect_error "bad raw type" "type" "$FVR" render in/good.raw --raw-dims 4,4,4 --raw-type float16 -o out/a.png
+expect_error "NaN voxels" "nan" "$FVR" render in/nan.raw --raw-dims 4,4,4 -o out/a.png
+expect_error "volume too big for memory" "memory" env FVR_MEMORY_LIMIT=1000 "$FVR" render phantom:gaussians:64 -o out/a.png
+expect_error "non-orthonormal rotation" "orthonormal" "$FVR" render phantom:gaussians:32 --rotations in/skewed.txt -o out/a.png
+expect_error "rotation with det -1" "determinant" "$FVR" render phantom:gaussians:32 --rotations in/reflection.txt -o out/a.png
+expect_error "output folder missing" "not exist" "$FVR" render phantom:gaussians:32 -o out/missing/a.png
+expect_error "numbered outputs, folder missing" "not exist" "$FVR" render phantom:gaussians:32 --turntable 3 -o out/missing/t.png
+expect_error "bad filter name" "filter" "$FVR" render phantom:gaussians:32 --filter bogus -o out/a.png
+expect_error "bad --pad value" "pad" "$FVR" render phantom:gaussians:32 --pad 0.5 -o out/a.png
+expect_error "non-numeric --pad" "pad" "$FVR" render phantom:gaussians:32 --pad abc -o out/a.png
+expect_error "bad --view" "view" "$FVR" render phantom:gaussians:32 --view 30 -o out/a.png
+expect_error "bad --axis" "axis" "$FVR" render phantom:gaussians:32 --axis w -o out/a.png
+expect_error "bad --map" "map" "$FVR" render phantom:gaussians:32 --map bogus -o out/a.png
+expect_error "unknown phantom" "phantom" "$FVR" render phantom:cube:16 -o out/a.png
+expect_error "unknown option" "bogus" "$FVR" render --bogus -o out/a.png
+expect_error "phantom without -o" "output" "$FVR" phantom gaussians
+expect_error "bench with bad size" "sizes" "$FVR" bench --sizes 32,x --json out/b.json
+cp in/p.nrrd in/same.nrrd
+expect_error "output is the input" "input" "$FVR" render in/same.nrrd -o in/same.nrrd
+if cmp -s in/p.nrrd in/same.nrrd; then ok "input kept when output names it"; else bad "input kept when output names it" "in/same.nrrd changed"; fi
+
+# ---- successes --------------------------------------------------------------------------------
+fresh_out
+if expect_ok "default render" "$FVR" render -o out/x.png; then
+  if is_png out/x.png && grep -q "wrote:.*out/x.png" stdout.txt; then ok "default render makes a PNG"
+  else bad "default render makes a PNG" "no PNG signature or summary"; fi
+fi
+
+fresh_out
+if expect_ok "turntable" "$FVR" render phantom:shepp-logan:48 --turntable 4 -o out/t.png; then
+  n=0
+  for i in 000 001 002 003; do is_png "out/t_$i.png" && n=$((n + 1)); done
+  if [ $n -eq 4 ] && [ "$(ls out | wc -l)" -eq 4 ]; then ok "turntable 4 makes t_000..t_003.png"
+  else bad "turntable 4 makes t_000..t_003.png" "got: $(ls out | tr '\n' ' ')"; fi
+fi
+
+fresh_out
+if expect_ok "pattern and 16 bits" "$FVR" render phantom:gaussians:32 --view 0,0 --view 90,0 \
+  --bits 16 --exp 0.05 --invert -o "out/v{}.png"; then
+  depth=$(od -An -tu1 -j24 -N1 out/v000.png 2>/dev/null | tr -d ' ')
+  if is_png out/v000.png && is_png out/v001.png && [ "$depth" = "16" ] && [ "$(ls out | wc -l)" -eq 2 ]; then
+    ok "{} pattern makes v000.png v001.png, 16-bit"
+  else bad "{} pattern makes v000.png v001.png, 16-bit" "got: $(ls out | tr '\n' ' ') depth $depth"; fi
+fi
+
+fresh_out
+if expect_ok "stack" "$FVR" render in/p.nrrd --turntable 3 -o out/s.nrrd; then
+  if [ "$(ls out)" = "s.nrrd" ] && grep -aq "^sizes: 32 32 3" out/s.nrrd; then ok "stack of 3 views is one .nrrd"
+  else bad "stack of 3 views is one .nrrd" "got: $(ls out | tr '\n' ' ')"; fi
+fi
+
+fresh_out
+if expect_ok "axis view of a phantom file" "$FVR" render in/p.nrrd --axis z -o out/a.nrrd; then
+  if grep -aq "^sizes: 32 32" out/a.nrrd && ! grep -aq "^sizes: 32 32 " out/a.nrrd; then ok "fvr render p.nrrd --axis z -o a.nrrd (2D image)"
+  else bad "fvr render p.nrrd --axis z -o a.nrrd (2D image)" "$(grep -a '^sizes' out/a.nrrd)"; fi
+fi
+
+fresh_out
+if expect_ok "mixed views in order" "$FVR" render in/p.nrrd --axis -x --view=-30,10 --euler 10,20,30 \
+  --rotations in/two.txt --world --method raycast --size 24x20 -o out/m.mha -q; then
+  if [ -s out/m.mha ] && [ ! -s stdout.txt ]; then ok "raycast with --axis -x, --view, --euler, --rotations, --world, --size, -q"
+  else bad "raycast with mixed views" "no output or printed with -q"; fi
+fi
+
+fresh_out
+if expect_ok "raw input" "$FVR" render in/good.raw --raw-dims 4,4,4 --raw-type float32 --raw-spacing 1,1,2 \
+  --filter kb --map window:2,1 -o out/r.png; then
+  if is_png out/r.png; then ok "headerless raw input"; else bad "headerless raw input" "no PNG"; fi
+fi
+
+if expect_ok "info" "$FVR" info in/p.nrrd; then
+  if grep -q "^dims: *32 x 32 x 32" stdout.txt && grep -q "padded grid:" stdout.txt &&
+    grep -q "spectrum:" stdout.txt && grep -q "total:" stdout.txt && grep -q "fits: *yes" stdout.txt &&
+    grep -q "available host:" stdout.txt && grep -q "cpu: *available" stdout.txt; then
+    ok "info prints dims, memory plan and backends"
+  else bad "info prints dims, memory plan and backends" "$(head -c 400 stdout.txt)"; fi
+fi
+
+if expect_ok "info without input" "$FVR" info; then
+  if grep -q "CPU backend" stdout.txt && ! grep -q "^dims" stdout.txt; then ok "info without input: build info"
+  else bad "info without input: build info" "$(head -c 300 stdout.txt)"; fi
+fi
+
+fresh_out
+if expect_ok "bench" "$FVR" bench --sizes 32 --views 3 --repeats 1 --batch 4 --json out/b.json; then
+  if python3 -m json.tool out/b.json >/dev/null &&
+    python3 -c "import json,sys; r=json.load(open('out/b.json'))['results'][0]; sys.exit(0 if r['validation']['rel_l2'] < 0.05 and r['per_view']['total_ms']['min'] > 0 else 1)"; then
+    ok "bench writes valid JSON with a small validation error"
+  else bad "bench writes valid JSON with a small validation error" "$(head -c 300 out/b.json)"; fi
+fi
+
+helps=0
+for c in render phantom info bench; do
+  "$FVR" $c --help 2>/dev/null | grep -q "Usage: fvr $c" && helps=$((helps + 1))
+done
+if [ $helps -eq 4 ]; then ok "--help of every subcommand"; else bad "--help of every subcommand" "$helps of 4"; fi
+
+if [ "$(sha256sum in/p.nrrd | cut -d' ' -f1)" = "$sum_before" ]; then ok "input checksum unchanged after rendering"
+else bad "input checksum unchanged after rendering" "p.nrrd changed"; fi
+
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
