@@ -134,17 +134,7 @@ class FourierCpu final : public Renderer {
     const std::int64_t row = 2 * (px / 2 + 1);  // in-place r2c pads rows to 2 (px/2+1) floats
     const std::size_t total = static_cast<std::size_t>(row) * py * pz;
     spectrum_ = huge_alloc<float>(total, "the padded spectrum");
-    {
-      std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-      fftw_set_threads(threads_);
-      // ESTIMATE: MEASURE would overwrite the buffer and cost seconds at 1024^3.
-      r2c_.reset(fftwf_plan_dft_r2c_3d(static_cast<int>(pz), static_cast<int>(py),
-                                       static_cast<int>(px), spectrum_.get(),
-                                       reinterpret_cast<fftwf_complex*>(spectrum_.get()),
-                                       FFTW_ESTIMATE));
-    }
-    if (!r2c_) throw Error("FFTW could not plan the 3D transform");
-
+    plan_pruned_fft(v.dims);
     auto t0 = Clock::now();
     const auto& wx = plan_.weights[0];
     const auto& wy = plan_.weights[1];
@@ -171,9 +161,60 @@ class FourierCpu final : public Renderer {
     }
     times_.prepare_ms = ms_since(t0);
     auto t1 = Clock::now();
-    fftwf_execute(r2c_.get());
+    for (const FftwPlan& step : fft_steps_) fftwf_execute(step.get());
     times_.fft3d_ms = ms_since(t1);
     spec_ = reinterpret_cast<const math::cf32*>(spectrum_.get());
+  }
+
+  // The forward 3D FFT as three passes of 1D transforms that skip what is known to be zero:
+  // at pad 2 only a quarter of the x rows and half of the y columns hold data, so the x and y
+  // passes shrink to 1/4 and 1/2 and the whole transform to ~60% of a full 3D FFT. The data
+  // rows are two runs per axis (the volume wraps around the padded origin).
+  void plan_pruned_fft(const Dims3& dims) {
+    const int px = static_cast<int>(plan_.padded[0]), py = static_cast<int>(plan_.padded[1]),
+              pz = static_cast<int>(plan_.padded[2]);
+    const int hx = px / 2 + 1, row = 2 * hx;
+    float* re = spectrum_.get();
+    auto* cx = reinterpret_cast<fftwf_complex*>(re);
+    // Runs [start, start + length) of padded indices holding data along an axis.
+    auto runs = [&](int axis) {
+      const int n = static_cast<int>(dims[axis]), p = static_cast<int>(plan_.padded[axis]);
+      const int o = static_cast<int>(plan_.origin[axis]);
+      std::vector<std::pair<int, int>> r;
+      if (n - o > 0) r.push_back({0, n - o});  // source o .. n-1 -> padded 0 .. n-o-1
+      if (o > 0) r.push_back({p - o, o});      // source 0 .. o-1 -> padded p-o .. p-1
+      return r;
+    };
+    const auto ys = runs(1), zs = runs(2);
+    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    fftw_set_threads(threads_);
+    const unsigned flags = FFTW_ESTIMATE;  // MEASURE would overwrite the data and take seconds
+    auto check = [](fftwf_plan p) {
+      if (!p) throw Error("FFTW could not plan the 3D transform");
+      return FftwPlan(p);
+    };
+    // x: real-to-complex rows, in place, only rows (y, z) that hold data.
+    for (auto [z0, zn] : zs)
+      for (auto [y0, yn] : ys) {
+        fftw_iodim d{px, 1, 1};
+        fftw_iodim loops[2] = {{yn, row, hx}, {zn, py * row, py * hx}};
+        std::size_t off = (static_cast<std::size_t>(z0) * py + y0) * row;
+        fft_steps_.push_back(check(fftwf_plan_guru_dft_r2c(1, &d, 2, loops, re + off,
+                                                           cx + off / 2, flags)));
+      }
+    // y: complex columns of the z slabs that hold data, every x frequency.
+    for (auto [z0, zn] : zs) {
+      fftw_iodim d{py, hx, hx};
+      fftw_iodim loops[2] = {{hx, 1, 1}, {zn, py * hx, py * hx}};
+      fftwf_complex* at = cx + static_cast<std::size_t>(z0) * py * hx;
+      fft_steps_.push_back(check(fftwf_plan_guru_dft(1, &d, 2, loops, at, at, FFTW_FORWARD, flags)));
+    }
+    // z: every column.
+    {
+      fftw_iodim d{pz, py * hx, py * hx};
+      fftw_iodim loops[1] = {{py * hx, 1, 1}};
+      fft_steps_.push_back(check(fftwf_plan_guru_dft(1, &d, 1, loops, cx, cx, FFTW_FORWARD, flags)));
+    }
   }
 
   void make_view_plans() {
@@ -246,7 +287,8 @@ class FourierCpu final : public Renderer {
   MemoryPlan memory_{};
   HugeBuffer<float> spectrum_;
   const math::cf32* spec_ = nullptr;
-  FftwPlan r2c_, c2r_many_threads_, c2r_one_thread_;
+  std::vector<FftwPlan> fft_steps_;  // the pruned 3D FFT, in order
+  FftwPlan c2r_many_threads_, c2r_one_thread_;
   SliceBuffers single_;
   std::vector<SliceBuffers> per_thread_;
   StageTimes times_{};
