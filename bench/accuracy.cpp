@@ -10,21 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "fvr/fvr.hpp"
 
-namespace {
-
-double rel_l2(const std::vector<float>& a, const std::vector<float>& b) {
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    double d = static_cast<double>(a[i]) - b[i];
-    num += d * d;
-    den += static_cast<double>(b[i]) * b[i];
-  }
-  return std::sqrt(num / den);
-}
-
-}  // namespace
+using fvr::bench::rel_l2;
 
 int main(int argc, char** argv) {
   try {

@@ -44,23 +44,8 @@ class RaycastCpu final : public Renderer {
     check_output(1, out);
     validate_rotation(r);
     auto t0 = std::chrono::steady_clock::now();
-    math::RayGeometry g{};
-    for (int i = 0; i < 3; ++i) {
-      // Index units per physical unit along each axis.
-      double inv = 1.0 / volume_.spacing[i];
-      g.u[i] = static_cast<float>(r[3 * i + 0] * inv);
-      g.v[i] = static_cast<float>(r[3 * i + 1] * inv);
-      g.d[i] = static_cast<float>(r[3 * i + 2] * inv);
-      g.c[i] = static_cast<float>(centre_[i]);
-    }
-    g.du = static_cast<float>(detector_.du);
-    g.dv = static_cast<float>(detector_.dv);
-    g.half_w = detector_.width / 2;
-    g.half_h = detector_.height / 2;
-    g.step = static_cast<float>(step_);
-    g.nx = static_cast<int>(volume_.dims[0]);
-    g.ny = static_cast<int>(volume_.dims[1]);
-    g.nz = static_cast<int>(volume_.dims[2]);
+    const math::RayGeometry g =
+        math::make_ray_geometry(r, volume_.dims, volume_.spacing, centre_, detector_, step_);
     const float* data = volume_.data.data();
     const std::int64_t nx = volume_.dims[0], nxy = nx * volume_.dims[1];
     auto at = [=](int i, int j, int k) { return data[i + nx * j + nxy * k]; };
