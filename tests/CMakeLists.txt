@@ -21,3 +21,6 @@ include(core.cmake)     # geometry, filters, Fourier renderer accuracy, ray sum
 include(io.cmake)       # formats: reading real volumes, round trips, errors
 include(phantom.cmake)  # analytic phantoms
 include(cli.cmake)      # the fvr command end to end
+if(FVR_HAVE_CUDA)
+  include(cuda.cmake)    # CUDA backend against the CPU, analytic projections and itself
+endif()

@@ -210,6 +210,26 @@ TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
   }
 }
 
+// At pad 3 the rotation centre may lie outside the volume (here below z = 0): the padded
+// placement wraps negative offsets.
+TEST(FourierCpu, CentreOutsideTheVolume) {
+  const Dims3 dims = {40, 40, 40};
+  const Vec3 spacing = {1, 1, 1};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  RenderOptions opt;
+  opt.pad = 3;
+  opt.filter = {FilterKind::kaiser_bessel, 8};
+  opt.centre = Vec3{20, 18.5, -3};
+  opt.detector = {96, 96, 1, 1};
+  auto r = make_renderer(v, opt);
+  const Vec3 centre_phys = {0, -1.5, -23};
+  for (const Mat3& view : oblique_views()) {
+    Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
+    EXPECT_LE(test::rel_l2(r->render(view).pixels, ref.pixels), test::tol::kGeometryKaiserBessel);
+  }
+}
+
 TEST(FourierCpu, BatchEqualsSingleViews) {
   Dims3 dims = {40, 36, 30};
   Vec3 spacing = {1, 1, 1};

@@ -147,7 +147,8 @@ class FourierCpu final : public Renderer {
       for (std::int64_t y = 0; y < py; ++y) {
         float* dst = base + (z * py + y) * row;
         std::memset(dst, 0, sizeof(float) * static_cast<std::size_t>(row));
-        std::int64_t k = (z + oz) % pz, j = (y + oy) % py;  // source index of this padded row
+        // Source index of this padded row (positive modulo: the centre may lie outside).
+        std::int64_t k = ((z + oz) % pz + pz) % pz, j = ((y + oy) % py + py) % py;
         if (k >= nz || j >= ny) continue;
         const float* src = v.data.data() + (k * ny + j) * nx;
         float wyz = wy[static_cast<std::size_t>(j)] * wz[static_cast<std::size_t>(k)];

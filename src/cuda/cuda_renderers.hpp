@@ -1,0 +1,145 @@
+#pragma once
+// The CUDA renderers' entry points beyond fvr::Renderer: output straight into device memory,
+// the device memory of each stage, and knobs for benchmarks. No CUDA types appear here, so
+// tests, benchmarks and later Python or viewer code include it without the CUDA headers.
+#include <cstddef>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "fvr/renderer.hpp"
+
+namespace fvr::detail {
+
+/// Device memory of the CUDA Fourier renderer, per stage, in bytes.
+struct CudaMemoryPlan {
+  std::size_t volume = 0;        ///< the uploaded volume (freed before the forward FFT)
+  std::size_t spectrum = 0;      ///< padded volume / half spectrum, transformed in place
+  std::size_t tables = 0;        ///< weight and crop tables, view geometry
+  std::size_t prepare_work = 0;  ///< cuFFT work area of the forward transform
+  std::size_t view = 0;          ///< one view: slice, inverse-FFT image, cropped image
+  int batch_views = 0;           ///< views per batch chunk
+  std::size_t batch = 0;         ///< one chunk's slices and images (two image chunks)
+  std::size_t view_work = 0;     ///< cuFFT work area of the single and batched inverse FFTs
+  int column_chunks = 1;         ///< forward passes over the columns split this many ways
+  // The volume is freed once the padded volume is written, before the FFT needs its work area.
+  std::size_t prepare_peak() const {
+    return spectrum + tables + (volume > prepare_work ? volume : prepare_work);
+  }
+  std::size_t render_peak() const { return spectrum + tables + view + batch + view_work; }
+  std::size_t peak() const {
+    return prepare_peak() > render_peak() ? prepare_peak() : render_peak();
+  }
+};
+
+/// How the forward 3D FFT is done.
+enum class PrepareMode {
+  skip_zeros,     ///< r2c along x of the planes that hold data, then one 2D c2c over (z, y)
+  skip_zeros_1d,  ///< r2c along x as above, c2c along y of each data plane, c2c along z
+  plain_3d,       ///< one cuFFT 3D real-to-complex plan over the whole padded volume
+};
+
+struct FourierCudaTuning {
+  PrepareMode prepare = PrepareMode::skip_zeros;
+  int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
+  int slice_block_x = 32;  ///< slice kernel blocks: this many threads along u, 256 in all
+};
+
+/// The memory plan without allocating anything (cuFFT work sizes are asked of cuFFT where a
+/// device is present, else left at 0).
+CudaMemoryPlan plan_fourier_cuda_memory(const Dims3& dims, const Vec3& spacing,
+                                        const RenderOptions& opt,
+                                        const FourierCudaTuning& tuning = {});
+
+/// Fourier volume rendering on the GPU. Preparation (upload, pad + compensate + flip, forward
+/// FFT) runs in the constructor; views run as a captured graph (one view) or in batched chunks.
+class FourierCuda final : public Renderer {
+ public:
+  FourierCuda(const Volume& v, const RenderOptions& opt, const FourierCudaTuning& tuning = {});
+  ~FourierCuda() override;
+  using Renderer::render;  // the Image-returning conveniences
+  using Renderer::render_batch;
+
+  const Detector& detector() const override;
+  void render(const Mat3& r, std::span<float> out) override;
+  void render_batch(std::span<const Mat3> views, std::span<float> out) override;
+  StageTimes times() const override;
+  MemoryPlan memory() const override;
+  std::string description() const override;
+
+  /// Renders the views into device memory `d_out` (views.size() * width * height floats) and
+  /// returns once they are there. One view replays the graph; more run in batched chunks.
+  void render_device(std::span<const Mat3> views, float* d_out);
+  const CudaMemoryPlan& device_memory() const;
+  int batch_views() const;
+  /// Device time of the last single view (graph launch to completion, events on the stream), ms.
+  double last_view_device_ms() const;
+  /// The forward transform's passes and their device times, e.g. "x 1.30 ms, zy 5.2 ms".
+  std::string prepare_report() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The spatial-domain ray sum on the GPU (the volume in a 3D texture, point sampled; the
+/// trilinear weights computed in fp32 by math::ray_sum).
+class RaycastCuda final : public Renderer {
+ public:
+  RaycastCuda(const Volume& v, const RenderOptions& opt);
+  ~RaycastCuda() override;
+  using Renderer::render;
+
+  const Detector& detector() const override;
+  void render(const Mat3& r, std::span<float> out) override;
+  StageTimes times() const override;
+  MemoryPlan memory() const override;
+  std::string description() const override;
+
+  /// One view into device memory (width * height floats); returns once it is there.
+  void render_device(const Mat3& r, float* d_out);
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Device floats for code without the CUDA headers (tests, benchmarks).
+class DeviceFloats {
+ public:
+  explicit DeviceFloats(std::size_t count);
+  ~DeviceFloats();
+  DeviceFloats(const DeviceFloats&) = delete;
+  DeviceFloats& operator=(const DeviceFloats&) = delete;
+  float* data() const { return ptr_; }
+  std::size_t size() const { return count_; }
+  void copy_to_host(std::span<float> out) const;
+  /// Fills with NaN, so that an element nothing wrote shows up.
+  void poison();
+
+ private:
+  float* ptr_ = nullptr;
+  std::size_t count_ = 0;
+};
+
+/// Device 0 as the CUDA runtime sees it.
+struct CudaDeviceInfo {
+  std::string name;
+  int sms = 0, cc_major = 0, cc_minor = 0;
+  std::size_t total_bytes = 0, free_bytes = 0, l2_bytes = 0;
+  double memory_clock_khz = 0;
+  int bus_width_bits = 0;
+  int driver_version = 0, runtime_version = 0, cufft_version = 0;
+};
+CudaDeviceInfo cuda_device_info();
+
+/// Free device memory, lowered by FVR_DEVICE_MEMORY_LIMIT (bytes) when set (for tests).
+std::size_t available_device_memory();
+
+/// The device-to-device copy rate in GB/s, counting bytes read plus bytes written (the memory
+/// ceiling the benchmarks compare against): the median of `repeats` copies of `bytes`.
+double measure_copy_bandwidth(std::size_t bytes, int repeats = 10);
+
+}  // namespace fvr::detail

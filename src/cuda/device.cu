@@ -1,0 +1,224 @@
+// Device discovery, build info, memory checks, error reporting and the small helpers that code
+// without the CUDA headers uses (DeviceFloats).
+#include <cuda_runtime.h>
+#include <cufft.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include "common/sysmem.hpp"
+#include "core/backends.hpp"
+#include "cuda/cuda_check.cuh"
+#include "cuda/cuda_raii.cuh"
+#include "cuda/cuda_renderers.hpp"
+#include "fvr/error.hpp"
+
+namespace fvr::detail {
+
+namespace {
+std::string where(const char* file, int line) {
+  std::string f = file;
+  auto slash = f.find("src/cuda/");  // the repository-relative path is enough
+  if (slash != std::string::npos) f = f.substr(slash);
+  return f + ":" + std::to_string(line);
+}
+}  // namespace
+
+const char* cufft_status_name(cufftResult r) {
+  switch (r) {
+    case CUFFT_SUCCESS:
+      return "CUFFT_SUCCESS";
+    case CUFFT_INVALID_PLAN:
+      return "CUFFT_INVALID_PLAN";
+    case CUFFT_ALLOC_FAILED:
+      return "CUFFT_ALLOC_FAILED";
+    case CUFFT_INVALID_TYPE:
+      return "CUFFT_INVALID_TYPE";
+    case CUFFT_INVALID_VALUE:
+      return "CUFFT_INVALID_VALUE";
+    case CUFFT_INTERNAL_ERROR:
+      return "CUFFT_INTERNAL_ERROR";
+    case CUFFT_EXEC_FAILED:
+      return "CUFFT_EXEC_FAILED";
+    case CUFFT_SETUP_FAILED:
+      return "CUFFT_SETUP_FAILED";
+    case CUFFT_INVALID_SIZE:
+      return "CUFFT_INVALID_SIZE";
+    case CUFFT_UNALIGNED_DATA:
+      return "CUFFT_UNALIGNED_DATA";
+    case CUFFT_INVALID_DEVICE:
+      return "CUFFT_INVALID_DEVICE";
+    case CUFFT_NO_WORKSPACE:
+      return "CUFFT_NO_WORKSPACE";
+    case CUFFT_NOT_IMPLEMENTED:
+      return "CUFFT_NOT_IMPLEMENTED";
+    case CUFFT_NOT_SUPPORTED:
+      return "CUFFT_NOT_SUPPORTED";
+    case CUFFT_MISSING_DEPENDENCY:
+      return "CUFFT_MISSING_DEPENDENCY";
+    case CUFFT_NVRTC_FAILURE:
+      return "CUFFT_NVRTC_FAILURE";
+    case CUFFT_NVJITLINK_FAILURE:
+      return "CUFFT_NVJITLINK_FAILURE";
+    case CUFFT_NVSHMEM_FAILURE:
+      return "CUFFT_NVSHMEM_FAILURE";
+    default:
+      return "unknown cuFFT status";
+  }
+}
+
+void throw_cuda_error(cudaError_t e, const char* call, const char* file, int line) {
+  throw Error(std::string("CUDA error ") + cudaGetErrorName(e) + " (" + cudaGetErrorString(e) +
+              ") in " + call + " at " + where(file, line));
+}
+
+void throw_cufft_error(cufftResult r, const char* call, const char* file, int line) {
+  throw Error(std::string("cuFFT error ") + cufft_status_name(r) + " (" +
+              std::to_string(static_cast<int>(r)) + ") in " + call + " at " + where(file, line));
+}
+
+void throw_alloc_error(cudaError_t e, std::size_t bytes, const char* what) {
+  throw Error(std::string("cannot allocate ") + what + " (" + format_bytes(bytes) +
+              ") on the GPU: " + cudaGetErrorString(e));
+}
+
+bool cuda_device_present() {
+  static const bool present = [] {
+    int n = 0;
+    cudaError_t e = cudaGetDeviceCount(&n);
+    if (e != cudaSuccess) {
+      cudaGetLastError();
+      return false;
+    }
+    return n > 0;
+  }();
+  return present;
+}
+
+CudaDeviceInfo cuda_device_info() {
+  CudaDeviceInfo info;
+  if (!cuda_device_present()) return info;
+  int dev = 0;
+  FVR_CUDA_CHECK(cudaGetDevice(&dev));
+  cudaDeviceProp p{};
+  FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, dev));
+  info.name = p.name;
+  info.sms = p.multiProcessorCount;
+  info.cc_major = p.major;
+  info.cc_minor = p.minor;
+  info.l2_bytes = static_cast<std::size_t>(p.l2CacheSize);
+  int clock = 0, bus = 0;
+  cudaDeviceGetAttribute(&clock, cudaDevAttrMemoryClockRate, dev);
+  cudaDeviceGetAttribute(&bus, cudaDevAttrGlobalMemoryBusWidth, dev);
+  info.memory_clock_khz = clock;
+  info.bus_width_bits = bus;
+  FVR_CUDA_CHECK(cudaMemGetInfo(&info.free_bytes, &info.total_bytes));
+  FVR_CUDA_CHECK(cudaDriverGetVersion(&info.driver_version));
+  FVR_CUDA_CHECK(cudaRuntimeGetVersion(&info.runtime_version));
+  FVR_CUFFT_CHECK(cufftGetVersion(&info.cufft_version));
+  return info;
+}
+
+std::string cuda_info() {
+  if (!cuda_device_present()) return "no CUDA device present";
+  try {
+    CudaDeviceInfo d = cuda_device_info();
+    std::ostringstream os;
+    auto ver = [](int v) { return std::to_string(v / 1000) + "." + std::to_string(v % 1000 / 10); };
+    os << d.name << " (compute " << d.cc_major << "." << d.cc_minor << ", " << d.sms << " SMs, "
+       << format_bytes(d.total_bytes) << ", " << format_bytes(d.free_bytes) << " free), driver "
+       << ver(d.driver_version) << ", runtime " << ver(d.runtime_version) << ", cuFFT "
+       << d.cufft_version;
+    return os.str();
+  } catch (const Error& e) {
+    return std::string("CUDA device present but not usable: ") + e.what();
+  }
+}
+
+std::size_t available_device_memory() {
+  std::size_t free_bytes = 0, total = 0;
+  FVR_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total));
+  if (const char* env = std::getenv("FVR_DEVICE_MEMORY_LIMIT")) {
+    char* end = nullptr;
+    unsigned long long v = std::strtoull(env, &end, 10);
+    if (end != env) free_bytes = std::min<std::size_t>(free_bytes, v);
+  }
+  return free_bytes;
+}
+
+void require_device_memory(std::size_t bytes, const std::string& what) {
+  const std::size_t avail = available_device_memory();
+  if (bytes > avail) {
+    CudaDeviceInfo d = cuda_device_info();
+    throw Error(what + " needs " + format_bytes(bytes) + " of device memory but only " +
+                format_bytes(avail) + " is free on the " + d.name);
+  }
+}
+
+void Texture3D::create(int nx, int ny, int nz, const char* what) {
+  cudaChannelFormatDesc desc = cudaCreateChannelDesc<float>();
+  cudaError_t e = cudaMalloc3DArray(&array_, &desc, make_cudaExtent(nx, ny, nz));
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    array_ = nullptr;
+    throw_alloc_error(e, static_cast<std::size_t>(nx) * ny * nz * sizeof(float), what);
+  }
+  cudaResourceDesc res{};
+  res.resType = cudaResourceTypeArray;
+  res.res.array.array = array_;
+  cudaTextureDesc td{};
+  for (int i = 0; i < 3; ++i) td.addressMode[i] = cudaAddressModeBorder;  // zero outside
+  td.filterMode = cudaFilterModePoint;  // exact voxel values; the weights are computed in fp32
+  td.readMode = cudaReadModeElementType;
+  td.normalizedCoords = 0;
+  FVR_CUDA_CHECK(cudaCreateTextureObject(&tex_, &res, &td, nullptr));
+}
+
+double measure_copy_bandwidth(std::size_t bytes, int repeats) {
+  DeviceBuffer<unsigned char> a(bytes, "the copy test"), b(bytes, "the copy test");
+  FVR_CUDA_CHECK(cudaMemset(a.get(), 1, bytes));
+  Event e0, e1;
+  std::vector<double> ms;
+  for (int i = 0; i < repeats + 2; ++i) {
+    e0.record(nullptr);
+    FVR_CUDA_CHECK(cudaMemcpyAsync(b.get(), a.get(), bytes, cudaMemcpyDeviceToDevice, nullptr));
+    e1.record(nullptr);
+    e1.synchronize();
+    if (i >= 2) ms.push_back(elapsed_ms(e0, e1));  // the first two warm up
+  }
+  std::sort(ms.begin(), ms.end());
+  return 2.0 * static_cast<double>(bytes) / (ms[ms.size() / 2] * 1e-3) / 1e9;
+}
+
+DeviceFloats::DeviceFloats(std::size_t count) : count_(count) {
+  if (count == 0) return;
+  void* p = nullptr;
+  cudaError_t e = cudaMalloc(&p, count * sizeof(float));
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    throw_alloc_error(e, count * sizeof(float), "device images");
+  }
+  ptr_ = static_cast<float*>(p);
+}
+
+DeviceFloats::~DeviceFloats() {
+  if (ptr_) cudaFree(ptr_);
+}
+
+void DeviceFloats::copy_to_host(std::span<float> out) const {
+  if (out.size() != count_)
+    throw Error("copy_to_host: " + std::to_string(out.size()) + " floats given, " +
+                std::to_string(count_) + " held");
+  if (count_)
+    FVR_CUDA_CHECK(cudaMemcpy(out.data(), ptr_, count_ * sizeof(float), cudaMemcpyDeviceToHost));
+}
+
+void DeviceFloats::poison() {
+  if (count_) FVR_CUDA_CHECK(cudaMemset(ptr_, 0xff, count_ * sizeof(float)));  // all ones: NaN
+}
+
+}  // namespace fvr::detail

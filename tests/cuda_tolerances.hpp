@@ -1,0 +1,22 @@
+#pragma once
+// Tolerances of the CUDA tests, with the reason for each value. The accuracy thresholds against
+// analytic projections are the CPU suite's (tolerances.hpp); these cover GPU-only comparisons.
+namespace fvr::test::tol {
+
+// Issue 3, item 1: CPU and GPU run the same fp32 slice math (common/slice_math.hpp). What may
+// differ is rounding: cuFFT and FFTW factor the transforms differently (~1e-7 log2 n each), and
+// nvcc contracts a * b + c into one fused multiply-add where g++ rounds twice.
+constexpr double kCudaVsCpu = 1e-5;
+
+// The batched inverse-FFT plan may use other kernels than the one-view plan: rounding only.
+constexpr double kCudaBatchVsSingle = 1e-6;
+
+// The forward FFT as 1D passes that skip the zero lines against cuFFT's own 3D plan: the same
+// transform in another order of operations, so rounding only.
+constexpr double kCudaPrepareModes = 1e-6;
+
+// The same fp32 ray sum (common/raycast_math.hpp) on both; fused multiply-adds move sample
+// positions by an ulp, which changes the trilinear weights at the 1e-7 level.
+constexpr double kCudaRaycastVsCpu = 1e-5;
+
+}  // namespace fvr::test::tol

@@ -1,0 +1,404 @@
+// The CUDA backend against the CPU backend (same math, so rounding-level agreement), against
+// the analytic projections of the phantoms, against itself (batches vs single views, the two
+// forward-FFT modes), and its handling of bad input and exhausted device memory. Every test
+// skips with a message where no GPU is present, so the binary builds and passes in CI.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cuda/cuda_renderers.hpp"
+#include "cuda_tolerances.hpp"
+#include "fvr/error.hpp"
+#include "fvr/phantom.hpp"
+#include "fvr/renderer.hpp"
+#include "test_util.hpp"
+#include "tolerances.hpp"
+
+namespace fvr {
+namespace {
+
+#define FVR_REQUIRE_GPU()                                                       \
+  do {                                                                          \
+    if (!backend_available(Backend::cuda))                                      \
+      GTEST_SKIP() << "no CUDA device present: the CUDA backend is not tested"; \
+  } while (0)
+
+Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
+  Volume v;
+  v.dims = dims;
+  v.spacing = spacing;
+  v.data.resize(v.voxel_count());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (float& x : v.data) x = u(rng);
+  return v;
+}
+
+const std::vector<Mat3>& oblique_views() {
+  static const std::vector<Mat3> views = {rotation_from_azimuth_elevation(30, 20),
+                                          rotation_from_azimuth_elevation(73, -40, 15),
+                                          rotation_from_euler_zyz(200, 63, 11)};
+  return views;
+}
+
+// View i of a stack (ImageStack::slice lives in fvr_io, which this binary does not link).
+std::vector<float> view_of(const ImageStack& s, int i) {
+  const std::size_t n = static_cast<std::size_t>(s.width) * s.height;
+  auto first = s.pixels.begin() + static_cast<std::ptrdiff_t>(n * static_cast<std::size_t>(i));
+  return std::vector<float>(first, first + static_cast<std::ptrdiff_t>(n));
+}
+
+std::vector<float> render_views(Renderer& r, const std::vector<Mat3>& views) {
+  std::vector<float> out;
+  for (const Mat3& m : views) {
+    Image img = r.render(m);
+    out.insert(out.end(), img.pixels.begin(), img.pixels.end());
+  }
+  return out;
+}
+
+// The same options on both backends; the relative L2 difference over the oblique views.
+double cpu_gpu_difference(const Volume& v, RenderOptions opt) {
+  opt.backend = Backend::cpu;
+  opt.threads = 2;
+  auto cpu = make_renderer(v, opt);
+  opt.backend = Backend::cuda;
+  auto gpu = make_renderer(v, opt);
+  EXPECT_EQ(cpu->detector().width, gpu->detector().width);
+  EXPECT_EQ(cpu->detector().height, gpu->detector().height);
+  return test::rel_l2(render_views(*gpu, oblique_views()), render_views(*cpu, oblique_views()));
+}
+
+std::vector<FilterSpec> filters_under_test() {
+  // Every kind at its default width, plus widths that take the other kernel instantiations
+  // (fixed tap counts 4, 7, 8 and the run-time tap count: sinc:9, kb:5).
+  return {{FilterKind::nearest},          {FilterKind::trilinear},
+          {FilterKind::hamming_sinc},     {FilterKind::hamming_sinc, 7},
+          {FilterKind::hamming_sinc, 9},  {FilterKind::cubic},
+          {FilterKind::kaiser_bessel},    {FilterKind::kaiser_bessel, 4},
+          {FilterKind::kaiser_bessel, 5}, {FilterKind::kaiser_bessel, 8}};
+}
+
+TEST(CudaFourier, MatchesCpuForEveryFilterPaddingAndCompensation) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {40, 36, 34};
+  const Vec3 spacing = {1, 1, 1};
+  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  std::printf("CPU vs GPU, rel L2 over 3 oblique views (pads 1, 1.5, 2; compensated / not):\n");
+  for (const FilterSpec& f : filters_under_test()) {
+    std::printf("  %-10s", filter_name(f).c_str());
+    for (double pad : {1.0, 1.5, 2.0}) {
+      for (bool comp : {true, false}) {
+        RenderOptions opt;
+        opt.filter = f;
+        opt.pad = pad;
+        opt.compensate = comp;
+        const double e = cpu_gpu_difference(v, opt);
+        std::printf(" %9.2e", e);
+        EXPECT_LE(e, test::tol::kCudaVsCpu)
+            << filter_name(f) << " pad " << pad << (comp ? "" : " uncompensated");
+      }
+    }
+    std::printf("\n");
+  }
+}
+
+TEST(CudaFourier, MatchesCpuOnRandomData) {
+  FVR_REQUIRE_GPU();
+  Volume v = random_volume({33, 30, 28}, {1, 1, 1}, 11);
+  for (FilterKind k : {FilterKind::trilinear, FilterKind::kaiser_bessel}) {
+    RenderOptions opt;
+    opt.filter = {k};
+    const double e = cpu_gpu_difference(v, opt);
+    std::printf("CPU vs GPU on random data, %s: %.2e\n", filter_name(opt.filter).c_str(), e);
+    EXPECT_LE(e, test::tol::kCudaVsCpu) << filter_name(opt.filter);
+  }
+}
+
+// Anisotropic spacing, odd non-cubic dims, detectors of their own size and pixel spacing, and
+// rotation centres off the grid: against the CPU and against the analytic projection.
+TEST(CudaFourier, GeometryMatchesCpuAndAnalyticProjections) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {61, 48, 39};
+  const Vec3 spacing = {1.0, 1.3, 1.7};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  struct Case {
+    Detector det;
+    std::optional<Vec3> centre;
+  };
+  const std::vector<Case> cases = {
+      {{}, std::nullopt},
+      {{75, 53, 1.1, 0.8}, std::nullopt},
+      {{64, 64, 1.0, 1.0}, Vec3{31.4, 22.75, 20.2}},
+      {{40, 90, 2.3, 0.6}, Vec3{28.0, 25.0, 17.5}},
+  };
+  for (const Case& c : cases) {
+    RenderOptions opt;
+    opt.filter = {FilterKind::kaiser_bessel, 8};
+    opt.detector = c.det;
+    opt.centre = c.centre;
+    const double e = cpu_gpu_difference(v, opt);
+    std::printf("CPU vs GPU, geometry case %dx%d: %.2e\n", c.det.width, c.det.height, e);
+    EXPECT_LE(e, test::tol::kCudaVsCpu) << "detector " << c.det.width << "x" << c.det.height;
+    opt.backend = Backend::cuda;
+    auto r = make_renderer(v, opt);
+    Vec3 centre_phys{0, 0, 0};
+    if (c.centre) {
+      Vec3 def = default_centre_index(dims);
+      for (int i = 0; i < 3; ++i) centre_phys[i] = ((*c.centre)[i] - def[i]) * spacing[i];
+    }
+    for (const Mat3& view : oblique_views()) {
+      Image img = r->render(view);
+      Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
+      EXPECT_LE(test::rel_l2(img.pixels, ref.pixels), test::tol::kGeometryKaiserBessel)
+          << "detector " << r->detector().width << "x" << r->detector().height;
+    }
+  }
+}
+
+TEST(CudaFourier, AnalyticAccuracyAtPadTwo) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {64, 64, 64};
+  const Vec3 spacing = {1, 1, 1};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  auto worst = [&](const RenderOptions& opt) {
+    auto r = make_renderer(v, opt);
+    double e = 0;
+    for (const Mat3& view : oblique_views())
+      e = std::max(e, test::rel_l2(r->render(view).pixels,
+                                   analytic_projection(ph, view, r->detector()).pixels));
+    std::printf("GPU vs analytic, 64^3 pad 2, %s: %.2e\n", filter_name(opt.filter).c_str(), e);
+    return e;
+  };
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  EXPECT_LE(worst(opt), test::tol::kTrilinearPad2);
+  for (double width : {6.0, 8.0}) {
+    opt.filter = {FilterKind::kaiser_bessel, width};
+    EXPECT_LE(worst(opt), test::tol::kKaiserBesselPad2) << "width " << width;
+  }
+}
+
+TEST(CudaFourier, BatchesEqualSingleViews) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {40, 36, 30};
+  const Vec3 spacing = {1, 1, 1};
+  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  detail::FourierCudaTuning tuning;
+  tuning.batch_views = 16;  // 37 views: two full chunks and a short one
+  detail::FourierCuda r(v, opt, tuning);
+  std::vector<Mat3> views = turntable(37, 25);
+  ImageStack stack = r.render_batch(views);
+  ASSERT_EQ(stack.count, 37);
+  const std::size_t n = static_cast<std::size_t>(stack.width) * stack.height;
+  double worst = 0;
+  for (int i = 0; i < 37; ++i) {
+    Image one = r.render(views[static_cast<std::size_t>(i)]);
+    const double e = test::rel_l2(view_of(stack, i), one.pixels);
+    worst = std::max(worst, e);
+    EXPECT_LE(e, test::tol::kCudaBatchVsSingle) << "view " << i;
+  }
+  std::printf("batch vs single views, worst of 37: %.2e\n", worst);
+  // Into device memory: every element written (the buffer starts as NaN), same values.
+  detail::DeviceFloats d(views.size() * n);
+  d.poison();
+  r.render_device(views, d.data());
+  std::vector<float> back(d.size());
+  d.copy_to_host(back);
+  EXPECT_EQ(test::rel_l2(back, stack.pixels), 0.0);
+  detail::DeviceFloats d1(n);
+  d1.poison();
+  r.render_device(std::span<const Mat3>(views.data() + 3, 1), d1.data());
+  std::vector<float> one(n);
+  d1.copy_to_host(one);
+  EXPECT_EQ(test::rel_l2(one, r.render(views[3]).pixels), 0.0);
+  // render() after a device render still writes its own buffer.
+  EXPECT_EQ(
+      test::rel_l2(r.render(views[5]).pixels, view_of(stack, 5)) <= test::tol::kCudaBatchVsSingle,
+      true);
+}
+
+TEST(CudaFourier, ForwardFftModesAgree) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {40, 37, 33};
+  const Vec3 spacing = {1, 1.1, 0.9};
+  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  // The default centre, and one near a corner: the data planes then wrap unevenly (runs of
+  // unequal length in the padded grid).
+  for (std::optional<Vec3> centre :
+       {std::optional<Vec3>{}, std::optional<Vec3>{Vec3{1.5, 35.2, 20}}}) {
+    RenderOptions opt;
+    opt.backend = Backend::cuda;
+    opt.centre = centre;
+    detail::FourierCudaTuning plain;
+    plain.prepare = detail::PrepareMode::plain_3d;
+    detail::FourierCuda ref(v, opt, plain);
+    const std::vector<float> expected = render_views(ref, oblique_views());
+    for (detail::PrepareMode mode :
+         {detail::PrepareMode::skip_zeros, detail::PrepareMode::skip_zeros_1d}) {
+      detail::FourierCudaTuning t;
+      t.prepare = mode;
+      detail::FourierCuda r(v, opt, t);
+      const double e = test::rel_l2(render_views(r, oblique_views()), expected);
+      std::printf("forward FFT mode %d vs plain 3D (%s): %.2e\n", static_cast<int>(mode),
+                  centre ? "off-centre" : "default centre", e);
+      EXPECT_LE(e, test::tol::kCudaPrepareModes) << (centre ? "off-centre" : "default centre");
+    }
+  }
+}
+
+TEST(CudaRaycast, MatchesCpuAndAnalyticProjections) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {48, 44, 40};
+  const Vec3 spacing = {1.0, 1.2, 0.9};
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume v = sample_phantom(ph, dims, spacing);
+  RenderOptions opt;
+  opt.method = Method::raycast;
+  opt.ray_step = 0.25;
+  opt.threads = 2;
+  auto cpu = make_renderer(v, opt);
+  opt.backend = Backend::cuda;
+  auto gpu = make_renderer(v, opt);
+  for (const Mat3& view : oblique_views()) {
+    Image g = gpu->render(view);
+    const double e = test::rel_l2(g.pixels, cpu->render(view).pixels);
+    const double a = test::rel_l2(g.pixels, analytic_projection(ph, view, gpu->detector()).pixels);
+    std::printf("ray sum: CPU vs GPU %.2e, GPU vs analytic %.2e\n", e, a);
+    EXPECT_LE(e, test::tol::kCudaRaycastVsCpu);
+    EXPECT_LE(a, test::tol::kRaycastAnalytic);
+  }
+  // Off-centre rotation, own detector.
+  opt.centre = Vec3{20.5, 25.25, 18.0};
+  opt.detector = {50, 41, 1.3, 0.7};
+  auto gpu2 = make_renderer(v, opt);
+  opt.backend = Backend::cpu;
+  auto cpu2 = make_renderer(v, opt);
+  EXPECT_LE(
+      test::rel_l2(render_views(*gpu2, oblique_views()), render_views(*cpu2, oblique_views())),
+      test::tol::kCudaRaycastVsCpu);
+}
+
+TEST(CudaMemory, DeviceMemoryIsCheckedBeforeAllocating) {
+  FVR_REQUIRE_GPU();
+  Volume v = random_volume({32, 32, 32}, {1, 1, 1}, 5);
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  MemoryPlan m = plan_memory(v.dims, v.spacing, opt);
+  EXPECT_EQ(m.padded, (Dims3{64, 64, 64}));
+  EXPECT_EQ(m.spectrum_bytes, 64u * 64u * 66u * sizeof(float));
+  EXPECT_GE(m.total_bytes, m.spectrum_bytes + m.volume_bytes);
+  setenv("FVR_DEVICE_MEMORY_LIMIT", std::to_string(m.spectrum_bytes / 2).c_str(), 1);
+  for (Method method : {Method::fourier, Method::raycast}) {
+    opt.method = method;
+    if (method == Method::raycast) setenv("FVR_DEVICE_MEMORY_LIMIT", "1000", 1);
+    try {
+      make_renderer(v, opt);
+      ADD_FAILURE() << "expected an out-of-device-memory error for " << method_name(method);
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("needs"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("device memory"), std::string::npos) << e.what();
+    }
+  }
+  unsetenv("FVR_DEVICE_MEMORY_LIMIT");
+  // Nothing was left behind: the same renderers now build and render.
+  opt.method = Method::fourier;
+  auto r = make_renderer(v, opt);
+  Image img = r->render(rotation_from_azimuth_elevation(10, 10));
+  EXPECT_TRUE(std::isfinite(img.pixels[img.pixels.size() / 2]));
+  auto* f = dynamic_cast<detail::FourierCuda*>(r.get());
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(f->device_memory().spectrum, m.spectrum_bytes);
+  EXPECT_EQ(r->memory().total_bytes, f->device_memory().peak());
+}
+
+// A volume far beyond any GPU's memory is refused by the plan, before any allocation.
+TEST(CudaMemory, PlanOfAHugeVolumeExceedsTheDevice) {
+  FVR_REQUIRE_GPU();
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  MemoryPlan m = plan_memory({4096, 4096, 4096}, {1, 1, 1}, opt);
+  EXPECT_GT(m.total_bytes, detail::cuda_device_info().total_bytes);
+}
+
+TEST(CudaFourier, BadInputsGetClearErrors) {
+  FVR_REQUIRE_GPU();
+  Volume v = random_volume({16, 16, 16}, {1, 1, 1}, 3);
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  opt.pad = 0.5;
+  EXPECT_THROW(make_renderer(v, opt), Error);
+  opt.pad = 2;
+  auto r = make_renderer(v, opt);
+  Mat3 bad = identity3();
+  bad[0] = 2;
+  EXPECT_THROW(r->render(bad), Error);
+  std::vector<float> small(3);
+  EXPECT_THROW(r->render(identity3(), std::span<float>(small)), Error);
+  std::vector<Mat3> views = {identity3(), bad};
+  std::vector<float> two(2 * static_cast<std::size_t>(r->detector().width) * r->detector().height);
+  EXPECT_THROW(r->render_batch(views, std::span<float>(two)), Error);
+  auto* f = dynamic_cast<detail::FourierCuda*>(r.get());
+  ASSERT_NE(f, nullptr);
+  EXPECT_THROW(f->render_device(std::span<const Mat3>(views.data(), 1), small.data()), Error);
+  opt.method = Method::raycast;
+  opt.ray_step = -1;
+  EXPECT_THROW(make_renderer(v, opt), Error);
+}
+
+TEST(CudaFourier, StageTimesAreMeasured) {
+  FVR_REQUIRE_GPU();
+  Volume v = random_volume({32, 32, 32}, {1, 1, 1}, 9);
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  auto r = make_renderer(v, opt);
+  r->render(rotation_from_azimuth_elevation(20, 30));
+  StageTimes t = r->times();
+  EXPECT_GT(t.upload_ms, 0);
+  EXPECT_GT(t.prepare_ms, 0);
+  EXPECT_GT(t.fft3d_ms, 0);
+  EXPECT_GT(t.slice_ms, 0);
+  EXPECT_GT(t.ifft2d_ms, 0);
+  EXPECT_GT(t.crop_ms, 0);
+  EXPECT_GE(t.total_ms, t.slice_ms + t.ifft2d_ms + t.crop_ms);
+  EXPECT_NE(r->description().find("fourier/cuda"), std::string::npos);
+}
+
+// Small enough for compute-sanitizer (scripts/gpu-run.sh runs memcheck on this one): every
+// path of both renderers once.
+TEST(CudaSanitizer, SmallCase) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {30, 29, 31};
+  const Vec3 spacing = {1, 1, 1.1};
+  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  opt.filter = {FilterKind::kaiser_bessel, 6};
+  opt.centre = Vec3{14.5, 15.2, 13.0};
+  detail::FourierCudaTuning tuning;
+  tuning.batch_views = 2;
+  detail::FourierCuda r(v, opt, tuning);
+  std::vector<Mat3> views = turntable(5, 15);
+  ImageStack s = r.render_batch(views);
+  Image one = r.render(views[1]);
+  EXPECT_LE(test::rel_l2(view_of(s, 1), one.pixels), test::tol::kCudaBatchVsSingle);
+  tuning.prepare = detail::PrepareMode::plain_3d;
+  opt.filter = {FilterKind::trilinear};
+  detail::FourierCuda p(v, opt, tuning);
+  p.render(views[2]);
+  opt.method = Method::raycast;
+  auto ray = make_renderer(v, opt);
+  ray->render(views[0]);
+}
+
+}  // namespace
+}  // namespace fvr
