@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "cuda/cuda_renderers.hpp"
 #include "fvr/error.hpp"
 #include "fvr/phantom.hpp"
@@ -45,15 +46,7 @@ Stat stat(std::vector<double> v) {
   return {v.front(), v[v.size() / 2]};
 }
 
-double rel_l2(const std::vector<float>& a, const std::vector<float>& b) {
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    double d = static_cast<double>(a[i]) - b[i];
-    num += d * d;
-    den += static_cast<double>(b[i]) * b[i];
-  }
-  return std::sqrt(num / den);
-}
+using fvr::bench::rel_l2;
 
 std::vector<Mat3> random_views(int n, unsigned seed) {
   std::mt19937 rng(seed);
