@@ -182,14 +182,7 @@ TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
   const Vec3 spacing = {1.0, 1.3, 1.7};
   Phantom ph = gaussian_phantom(dims, spacing);
   Volume v = sample_phantom(ph, dims, spacing);
-  struct Case { Detector det; std::optional<Vec3> centre; };
-  const std::vector<Case> cases = {
-      {{}, std::nullopt},
-      {{75, 53, 1.1, 0.8}, std::nullopt},
-      {{64, 64, 1.0, 1.0}, Vec3{31.4, 22.75, 20.2}},
-      {{40, 90, 2.3, 0.6}, Vec3{28.0, 25.0, 17.5}},
-  };
-  for (const Case& c : cases) {
+  for (const test::GeometryCase& c : test::geometry_cases()) {
     RenderOptions opt;
     opt.filter = {FilterKind::kaiser_bessel, 8};
     opt.detector = c.det;

@@ -5,8 +5,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "fvr/geometry.hpp"
 
 namespace fvr::test {
 
@@ -20,6 +23,23 @@ inline double rel_l2(const std::vector<float>& a, const std::vector<float>& b) {
     den += static_cast<double>(b[i]) * b[i];
   }
   return std::sqrt(num / den);
+}
+
+/// Detector and rotation-centre cases of the geometry tests (for a 61 x 48 x 39 grid), shared
+/// by the CPU tests against analytic projections and the CPU-vs-GPU tests: default detector,
+/// a detector of its own size and pixel spacing, and off-grid centres.
+struct GeometryCase {
+  Detector det;
+  std::optional<Vec3> centre;
+};
+inline const std::vector<GeometryCase>& geometry_cases() {
+  static const std::vector<GeometryCase> cases = {
+      {{}, std::nullopt},
+      {{75, 53, 1.1, 0.8}, std::nullopt},
+      {{64, 64, 1.0, 1.0}, Vec3{31.4, 22.75, 20.2}},
+      {{40, 90, 2.3, 0.6}, Vec3{28.0, 25.0, 17.5}},
+  };
+  return cases;
 }
 
 /// The shared real-volume folder, or "" when it is absent.

@@ -43,7 +43,8 @@ constexpr double kBatchVsSingle = 1e-6;
 constexpr double kRaycastAnalytic = 2e-2;
 
 // Real volumes are not band-limited; the band-limited (FVR) and trilinear (ray sum) models of
-// the same samples differ at sharp edges by a few percent in L2.
-constexpr double kFourierVsRaySumReal = 5e-2;
+// the same samples differ at sharp edges: measured 1.8e-2 (iron protein, oblique), 1.3e-2 (CT
+// head), 1.5e-3 (tooth) with Kaiser-Bessel 6 against a 0.25-voxel ray step.
+constexpr double kFourierVsRaySumReal = 3e-2;
 
 }  // namespace fvr::test::tol
