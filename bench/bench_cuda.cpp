@@ -222,7 +222,7 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
     detail::RaycastCuda ray(smp.volume, ro);
     std::vector<double> ms;
     for (int i = 0; i < 23; ++i) {
-      ray.render_device(views[i], d1.data());
+      ray.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
       if (i >= 3) ms.push_back(ray.times().slice_ms);
     }
     R.ray_ms = stat(ms);

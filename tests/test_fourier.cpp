@@ -296,6 +296,10 @@ TEST(FourierCpu, BadInputsGetClearErrors) {
   EXPECT_THROW(r->render(bad), Error);
   std::vector<float> small(3);
   EXPECT_THROW(r->render(identity3(), std::span<float>(small)), Error);
+  // Device output is for the CUDA backends; the CPU one says so instead of writing anywhere.
+  EXPECT_FALSE(r->renders_to_device());
+  const Mat3 one = identity3();
+  EXPECT_THROW(r->render_device(std::span<const Mat3>(&one, 1), small.data()), Error);
   Volume nan = v;
   nan.data[5] = std::nanf("");
   EXPECT_THROW(make_renderer(nan, opt), Error);

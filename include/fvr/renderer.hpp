@@ -92,6 +92,12 @@ class Renderer {
   virtual void render(const Mat3& r, std::span<float> out) = 0;
   /// Renders views into `out` (views.size() * width * height floats, view after view).
   virtual void render_batch(std::span<const Mat3> views, std::span<float> out);
+  /// Whether render_device() works: the CUDA backends write images straight into device memory.
+  virtual bool renders_to_device() const { return false; }
+  /// Renders the views into device memory `d_out` (views.size() * width * height floats, view
+  /// after view) and returns once they are there; no host round trip. CUDA backends only: the
+  /// others throw fvr::Error. `d_out` must be device memory of the current device.
+  virtual void render_device(std::span<const Mat3> views, float* d_out);
   virtual StageTimes times() const = 0;
   virtual MemoryPlan memory() const = 0;
   /// E.g. "fourier/cpu trilinear pad 2 (512x512x512)".

@@ -48,6 +48,11 @@ void Renderer::render_batch(std::span<const Mat3> views, std::span<float> out) {
   for (std::size_t i = 0; i < views.size(); ++i) render(views[i], out.subspan(i * n, n));
 }
 
+void Renderer::render_device(std::span<const Mat3>, float*) {
+  throw Error(description() + " renders into host memory only; use the cuda backend for "
+              "device output");
+}
+
 Image Renderer::render(const Mat3& r) {
   const Detector& d = detector();
   Image img;

@@ -3,6 +3,7 @@
 // the device memory of each stage, and knobs for benchmarks. No CUDA types appear here, so
 // tests, benchmarks and later Python or viewer code include it without the CUDA headers.
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -67,9 +68,9 @@ class FourierCuda final : public Renderer {
   MemoryPlan memory() const override;
   std::string description() const override;
 
-  /// Renders the views into device memory `d_out` (views.size() * width * height floats) and
-  /// returns once they are there. One view replays the graph; more run in batched chunks.
-  void render_device(std::span<const Mat3> views, float* d_out);
+  bool renders_to_device() const override { return true; }
+  /// One view replays the graph; more run in batched chunks.
+  void render_device(std::span<const Mat3> views, float* d_out) override;
   const CudaMemoryPlan& device_memory() const;
   int batch_views() const;
   /// Device time of the last single view (graph launch to completion, events on the stream), ms.
@@ -97,8 +98,8 @@ class RaycastCuda final : public Renderer {
   MemoryPlan memory() const override;
   std::string description() const override;
 
-  /// One view into device memory (width * height floats); returns once it is there.
-  void render_device(const Mat3& r, float* d_out);
+  bool renders_to_device() const override { return true; }
+  void render_device(std::span<const Mat3> views, float* d_out) override;
 
   struct Impl;
 
@@ -134,6 +135,13 @@ struct CudaDeviceInfo {
   int driver_version = 0, runtime_version = 0, cufft_version = 0;
 };
 CudaDeviceInfo cuda_device_info();
+
+/// Whether `p` points to device (or managed) memory that kernels of the current device can write.
+bool is_device_pointer(const void* p);
+/// Waits until the work queued on `stream` (a cudaStream_t as an integer; 0: the legacy default
+/// stream) is done, so that data another library produced there can be read (CUDA array
+/// interface, DLPack).
+void synchronize_stream(std::uintptr_t stream);
 
 /// Free device memory, lowered by FVR_DEVICE_MEMORY_LIMIT (bytes) when set (for tests).
 std::size_t available_device_memory();

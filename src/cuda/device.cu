@@ -139,6 +139,20 @@ std::string cuda_info() {
   }
 }
 
+bool is_device_pointer(const void* p) {
+  if (p == nullptr) return false;
+  cudaPointerAttributes attr{};
+  if (cudaPointerGetAttributes(&attr, p) != cudaSuccess) {
+    (void)cudaGetLastError();  // an unknown pointer is an answer, not an error
+    return false;
+  }
+  return attr.type == cudaMemoryTypeDevice || attr.type == cudaMemoryTypeManaged;
+}
+
+void synchronize_stream(std::uintptr_t stream) {
+  FVR_CUDA_CHECK(cudaStreamSynchronize(reinterpret_cast<cudaStream_t>(stream)));
+}
+
 std::size_t available_device_memory() {
   std::size_t free_bytes = 0, total = 0;
   FVR_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total));

@@ -765,10 +765,7 @@ void FourierCuda::render_batch(std::span<const Mat3> views, std::span<float> out
 void FourierCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
   if (views.empty()) return;
-  cudaPointerAttributes attr{};
-  FVR_CUDA_CHECK(cudaPointerGetAttributes(&attr, d_out));
-  if (attr.type != cudaMemoryTypeDevice && attr.type != cudaMemoryTypeManaged)
-    throw Error("render_device needs a pointer to device memory");
+  if (!is_device_pointer(d_out)) throw Error("render_device needs a pointer to device memory");
   std::vector<math::SliceGeometry> g;
   g.reserve(views.size());
   for (const Mat3& r : views) g.push_back(make_slice_geometry(m.s.plan, r));

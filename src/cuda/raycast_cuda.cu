@@ -139,10 +139,13 @@ void RaycastCuda::render(const Mat3& r, std::span<float> out) {
   m.times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-void RaycastCuda::render_device(const Mat3& r, float* d_out) {
+void RaycastCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
+  if (views.empty()) return;
+  if (!is_device_pointer(d_out)) throw Error("render_device needs a pointer to device memory");
   const auto t0 = Clock::now();
-  m.run(r, d_out);
+  const std::size_t n = static_cast<std::size_t>(m.det.width) * m.det.height;
+  for (std::size_t i = 0; i < views.size(); ++i) m.run(views[i], d_out + i * n);
   m.stream.synchronize();
   m.times.slice_ms = elapsed_ms(m.e0, m.e1);
   m.times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
