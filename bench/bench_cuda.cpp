@@ -202,13 +202,13 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
 
   r.reset();
   // The other ways of doing the forward FFT, for comparison.
-  for (auto [mode, name] : {std::pair{detail::PrepareMode::skip_zeros_1d, "skip_zeros_1d"},
+  for (auto [mode, name] : {std::pair{detail::PrepareMode::skip_zeros, "skip_zeros"},
                             std::pair{detail::PrepareMode::plain_3d, "plain_3d"}}) {
     try {
       detail::FourierCudaTuning t;
       t.prepare = mode;
       detail::FourierCuda p(smp.volume, opt, t);
-      R.modes.push_back({std::string(name) + ": " + p.prepare_report() + "; prepare " +
+      R.modes.push_back({p.prepare_report() + "; prepare " +
                              std::to_string(p.times().prepare_ms) + " ms",
                          p.times().fft3d_ms});
       if (mode == detail::PrepareMode::plain_3d) R.plain_fft3d = p.times().fft3d_ms;
@@ -312,35 +312,21 @@ void bench_chunks(int n, std::FILE* out, std::ostringstream& json) {
 }
 
 // Slice kernel block shapes at one size: single-view slice time and batched slice time per view.
-void bench_blocks(int n, std::FILE* out, std::ostringstream& json) {
-  Sample smp = make_sample(n);
-  std::fprintf(
-      out,
-      "\nSlice block shapes at N=%d (slice kernel us: single view median / batched per view)\n  ",
-      n);
-  json << "  \"blocks_" << n << "\": [";
+// The inverse FFT alone at the view's size and at the next sizes cuFFT handles well: whether a
+// larger period (more slice samples) would buy a faster transform.
+void bench_c2r_sizes(int n, std::FILE* out, std::ostringstream& json) {
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  const MemoryPlan m = plan_memory({n, n, n}, {1, 1, 1}, opt);
+  std::fprintf(out, "\nInverse FFT alone at N=%d (cuFFT C2R, median device us; the view uses %dx%d)\n ",
+               n, m.fft_width, m.fft_height);
+  json << "  \"c2r_" << n << "\": [";
   bool first = true;
-  for (int bx : {8, 16, 32, 64}) {
-    RenderOptions opt;
-    opt.backend = Backend::cuda;
-    detail::FourierCudaTuning t;
-    t.slice_block_x = bx;
-    detail::FourierCuda r(smp.volume, opt, t);
-    std::vector<Mat3> views = random_views(256, 3);
-    detail::DeviceFloats d(views.size() * r.detector().width * r.detector().height);
-    std::vector<double> one;
-    std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
-    for (std::size_t i = 0; i < 110; ++i) {
-      r.render(views[i], std::span<float>(host));
-      if (i >= 10) one.push_back(r.times().slice_ms);
-    }
-    r.render_device(views, d.data());
-    r.render_device(views, d.data());
-    double batched = r.times().slice_ms / views.size();
-    std::fprintf(out, "  %dx%d: %.2f / %.3f", bx, 256 / bx, 1e3 * stat(one).median, 1e3 * batched);
-    json << (first ? "" : ", ") << "{\"block_x\": " << bx
-         << ", \"single_slice_us\": " << 1e3 * stat(one).median
-         << ", \"batched_slice_us\": " << 1e3 * batched << "}";
+  for (int s : {m.fft_width, 640, 648, 672, 700, 720, 750, 768, 784, 800, 810, 864, 896, 960, 1024}) {
+    if (s < m.fft_width || (s == m.fft_width && !first)) continue;
+    const double us = detail::measure_c2r_us(s, s);
+    std::fprintf(out, " %d: %.2f", s, us);
+    json << (first ? "" : ", ") << "{\"size\": " << s << ", \"us\": " << us << "}";
     first = false;
   }
   std::fprintf(out, "\n");
@@ -464,9 +450,9 @@ void print_table(const std::vector<SizeResult>& rs, std::FILE* out) {
                  r.ray_ms.median > 0 ? r.ray_ms.median / r.device_total.median : 0.0);
   std::fprintf(out, "\n  %-26s", "device memory peak");
   for (const auto& r : rs) std::fprintf(out, " %21s", gib(r.mem.peak()).c_str());
-  std::fprintf(out, "\n\nForward FFT passes (device time; default mode skip_zeros first)\n");
+  std::fprintf(out, "\n\nForward FFT passes (device time; the default, automatic, first)\n");
   for (const auto& r : rs) {
-    std::fprintf(out, "  N=%d skip_zeros: %s\n", r.n, r.prepare_report.c_str());
+    std::fprintf(out, "  N=%d default %s\n", r.n, r.prepare_report.c_str());
     for (const auto& [text, ms] : r.modes) std::fprintf(out, "  N=%d %s\n", r.n, text.c_str());
   }
 }
@@ -585,7 +571,7 @@ int run(int argc, char** argv) {
     int top = 0;
     for (int n : sizes) top = std::max(top, std::min(n, 512));
     if (top) bench_filters(top, repeats, stdout, json);
-    if (top) bench_blocks(top, stdout, json);
+    if (top) bench_c2r_sizes(top, stdout, json);
     for (int n : {128, 256})
       if (std::find(sizes.begin(), sizes.end(), n) != sizes.end()) bench_chunks(n, stdout, json);
     detail::CudaDeviceInfo info = detail::cuda_device_info();

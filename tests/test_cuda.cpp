@@ -234,7 +234,7 @@ TEST(CudaFourier, ForwardFftModesAgree) {
     detail::FourierCuda ref(v, opt, plain);
     const std::vector<float> expected = render_views(ref, oblique_views());
     for (detail::PrepareMode mode :
-         {detail::PrepareMode::skip_zeros, detail::PrepareMode::skip_zeros_1d}) {
+         {detail::PrepareMode::automatic, detail::PrepareMode::skip_zeros}) {
       detail::FourierCudaTuning t;
       t.prepare = mode;
       detail::FourierCuda r(v, opt, t);

@@ -35,13 +35,14 @@ struct CudaMemoryPlan {
 
 /// How the forward 3D FFT is done.
 enum class PrepareMode {
-  skip_zeros,     ///< r2c along x of the planes that hold data, then one 2D c2c over (z, y)
-  skip_zeros_1d,  ///< r2c along x as above, c2c along y of each data plane, c2c along z
-  plain_3d,       ///< one cuFFT 3D real-to-complex plan over the whole padded volume
+  automatic,   ///< plain_3d for padded volumes up to 512^3, skip_zeros above (measured)
+  skip_zeros,  ///< batched 2D r2c over (y, x) of the planes that hold data, then c2c along z
+               ///< of every column (both in chunks where memory is short)
+  plain_3d,    ///< one cuFFT 3D real-to-complex plan over the whole padded volume
 };
 
 struct FourierCudaTuning {
-  PrepareMode prepare = PrepareMode::skip_zeros;
+  PrepareMode prepare = PrepareMode::automatic;
   int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
   int slice_block_x = 32;  ///< slice kernel blocks: this many threads along u, 256 in all
 };
@@ -75,7 +76,7 @@ class FourierCuda final : public Renderer {
   int batch_views() const;
   /// Device time of the last single view (graph launch to completion, events on the stream), ms.
   double last_view_device_ms() const;
-  /// The forward transform's passes and their device times, e.g. "x 1.30 ms, zy 5.2 ms".
+  /// The forward transform's mode, passes and device times, e.g. "skip_zeros: x 1.6 ms, ...".
   std::string prepare_report() const;
 
   struct Impl;
@@ -149,5 +150,9 @@ std::size_t available_device_memory();
 /// The device-to-device copy rate in GB/s, counting bytes read plus bytes written (the memory
 /// ceiling the benchmarks compare against): the median of `repeats` copies of `bytes`.
 double measure_copy_bandwidth(std::size_t bytes, int repeats = 10);
+
+/// The median device time, in microseconds, of one out-of-place cuFFT C2R of mv rows by mu
+/// columns (what a view's inverse FFT of that size costs alone, between two events).
+double measure_c2r_us(int mu, int mv, int repeats = 50);
 
 }  // namespace fvr::detail

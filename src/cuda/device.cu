@@ -208,6 +208,34 @@ double measure_copy_bandwidth(std::size_t bytes, int repeats) {
   return 2.0 * static_cast<double>(bytes) / (ms[ms.size() / 2] * 1e-3) / 1e9;
 }
 
+double measure_c2r_us(int mu, int mv, int repeats) {
+  const std::size_t hu = static_cast<std::size_t>(mu) / 2 + 1;
+  DeviceBuffer<cufftComplex> in(hu * mv, "the c2r test"), out(hu * mv, "the c2r test");
+  FVR_CUDA_CHECK(cudaMemset(in.get(), 0, hu * mv * sizeof(cufftComplex)));
+  cufftHandle h = 0;
+  FVR_CUFFT_CHECK(cufftPlan2d(&h, mv, mu, CUFFT_C2R));
+  Stream s;
+  std::vector<double> us;
+  try {
+    FVR_CUFFT_CHECK(cufftSetStream(h, s.get()));
+    Event e0, e1;
+    for (int i = 0; i < repeats + 5; ++i) {
+      // Out of place, as the renderer runs it (the slice buffer is read, the image written).
+      e0.record(s.get());
+      FVR_CUFFT_CHECK(cufftExecC2R(h, in.get(), reinterpret_cast<cufftReal*>(out.get())));
+      e1.record(s.get());
+      e1.synchronize();
+      if (i >= 5) us.push_back(1e3 * elapsed_ms(e0, e1));
+    }
+  } catch (...) {
+    cufftDestroy(h);
+    throw;
+  }
+  cufftDestroy(h);
+  std::sort(us.begin(), us.end());
+  return us[us.size() / 2];
+}
+
 DeviceFloats::DeviceFloats(std::size_t count) : count_(count) {
   if (count == 0) return;
   void* p = nullptr;

@@ -107,25 +107,17 @@ std::size_t fft_plan(cufftHandle h, FftShape f, bool make) {
   return work;
 }
 
-// x pass: in-place r2c of the rows of `planes` consecutive planes.
-FftShape x_shape(const Sizes& s, int planes) {
+// xy pass: in-place 2D r2c over (y, x) of `planes` consecutive planes (cuFFT's batched 2D).
+FftShape xy_shape(const Sizes& s, int planes) {
   FftShape f;
-  f.n[0] = s.px;
-  f.inembed[0] = s.row;
-  f.onembed[0] = s.hx;
-  f.idist = s.row;
-  f.odist = s.hx;
-  f.batch = static_cast<long long>(planes) * s.py;
+  f.rank = 2;
+  f.n[0] = s.py, f.n[1] = s.px;
+  f.inembed[0] = s.py, f.inembed[1] = s.row;
+  f.onembed[0] = s.py, f.onembed[1] = s.hx;
+  f.idist = static_cast<long long>(s.py) * s.row;
+  f.odist = static_cast<long long>(s.py) * s.hx;
+  f.batch = planes;
   f.type = CUFFT_R2C;
-  return f;
-}
-// y pass: c2c along y of the hx columns of one plane.
-FftShape y_shape(const Sizes& s) {
-  FftShape f;
-  f.n[0] = f.inembed[0] = f.onembed[0] = s.py;
-  f.istride = f.ostride = s.hx;
-  f.idist = f.odist = 1;
-  f.batch = s.hx;
   return f;
 }
 // z pass: c2c along z of `columns` consecutive (y, x) columns.
@@ -133,17 +125,6 @@ FftShape z_shape(const Sizes& s, long long columns) {
   FftShape f;
   f.n[0] = f.inembed[0] = f.onembed[0] = s.pz;
   f.istride = f.ostride = static_cast<long long>(s.py) * s.hx;
-  f.idist = f.odist = 1;
-  f.batch = columns;
-  return f;
-}
-// y and z at once: 2D c2c over (z, y) of `columns` consecutive x columns.
-FftShape zy_shape(const Sizes& s, long long columns) {
-  FftShape f;
-  f.rank = 2;
-  f.n[0] = f.inembed[0] = f.onembed[0] = s.pz;
-  f.n[1] = f.inembed[1] = f.onembed[1] = s.py;
-  f.istride = f.ostride = s.hx;
   f.idist = f.odist = 1;
   f.batch = columns;
   return f;
@@ -174,58 +155,89 @@ FftShape view_shape(const Sizes& s, int views) {
   return f;
 }
 
-// The forward-FFT plans of one preparation mode. The passes over columns (z, or z and y) run in
-// chunks of consecutive columns when one plan over all of them would want a work area larger
-// than `work_cap` (cuFFT's strided plans can ask for as much as the whole spectrum).
+// Which forward FFT `automatic` means: cuFFT's own 3D plan while the padded volume is small
+// (measured on an H100, 2026-12-13: 0.18 ms at 256^3 padded, 1.3 ms at 512^3, no slower than
+// the passes), the passes that skip the zero planes above that.
+PrepareMode resolve_mode(const Sizes& s, PrepareMode m) {
+  if (m != PrepareMode::automatic) return m;
+  const double voxels = static_cast<double>(s.px) * s.py * s.pz;
+  return voxels <= 512.0 * 512.0 * 512.0 ? PrepareMode::plain_3d : PrepareMode::skip_zeros;
+}
+
+const char* mode_name(PrepareMode m) {
+  switch (m) {
+    case PrepareMode::automatic:
+      return "automatic";
+    case PrepareMode::skip_zeros:
+      return "skip_zeros";
+    case PrepareMode::plain_3d:
+      return "plain_3d";
+  }
+  return "?";
+}
+
+// The forward-FFT plans of one preparation mode. Both passes of skip_zeros run in chunks (of
+// planes, of columns) when one plan over all of them would want a work area larger than
+// `work_cap` (cuFFT's strided plans can ask for as much as the whole spectrum).
 struct PreparePlans {
   PrepareMode mode = PrepareMode::skip_zeros;
-  std::map<int, std::unique_ptr<CufftPlan>> x;  // r2c along x, by the length of a run of planes
-  std::unique_ptr<CufftPlan> y;                 // skip_zeros_1d: c2c along y of one plane
-  std::unique_ptr<CufftPlan> cols, cols_last;   // the column pass: a chunk, the last chunk
-  std::unique_ptr<CufftPlan> full;              // plain_3d
+  std::map<int, std::unique_ptr<CufftPlan>> xy;  // 2D r2c of the data planes, by plane count
+  int plane_chunk = 0;                           // data planes per xy call
+  std::unique_ptr<CufftPlan> cols, cols_last;    // the z pass: a chunk, the last chunk
+  std::unique_ptr<CufftPlan> full;               // plain_3d
   long long columns = 0, chunk = 0;
   std::size_t work = 0;
 };
 
+// The xy calls of one run of data planes: (first plane, plane count).
+std::vector<std::pair<int, int>> xy_pieces(const Run& r, int chunk) {
+  std::vector<std::pair<int, int>> out;
+  for (int z = r.begin; z < r.begin + r.count; z += chunk)
+    out.emplace_back(z, std::min(chunk, r.begin + r.count - z));
+  return out;
+}
+
 PreparePlans make_prepare_plans(const Sizes& s, PrepareMode mode, bool make, std::size_t work_cap) {
   PreparePlans pp;
-  pp.mode = mode;
-  if (mode == PrepareMode::plain_3d) {
+  pp.mode = resolve_mode(s, mode);
+  if (pp.mode == PrepareMode::plain_3d) {
     pp.full = std::make_unique<CufftPlan>();
     pp.work = fft_plan(pp.full->get(), full_shape(s), make);
     return pp;
   }
-  for (const Run& r : data_runs(s.nz, s.oz, s.pz)) {
-    if (r.count == 0 || pp.x.count(r.count)) continue;
-    auto p = std::make_unique<CufftPlan>();
-    pp.work = std::max(pp.work, fft_plan(p->get(), x_shape(s, r.count), make));
-    pp.x[r.count] = std::move(p);
+  const auto runs = data_runs(s.nz, s.oz, s.pz);
+  pp.plane_chunk = std::max(runs[0].count, runs[1].count);
+  while (pp.plane_chunk > 1) {
+    CufftPlan probe;
+    if (fft_plan(probe.get(), xy_shape(s, pp.plane_chunk), false) <= work_cap) break;
+    pp.plane_chunk = (pp.plane_chunk + 1) / 2;
   }
-  if (mode == PrepareMode::skip_zeros_1d) {
-    pp.y = std::make_unique<CufftPlan>();
-    pp.work = std::max(pp.work, fft_plan(pp.y->get(), y_shape(s), make));
-  }
-  const bool two_d = mode == PrepareMode::skip_zeros;
-  auto shape = [&](long long cols) { return two_d ? zy_shape(s, cols) : z_shape(s, cols); };
-  pp.columns = two_d ? s.hx : static_cast<long long>(s.py) * s.hx;
+  for (const Run& r : runs)
+    for (auto [z, count] : xy_pieces(r, pp.plane_chunk)) {
+      if (pp.xy.count(count)) continue;
+      auto p = std::make_unique<CufftPlan>();
+      pp.work = std::max(pp.work, fft_plan(p->get(), xy_shape(s, count), make));
+      pp.xy[count] = std::move(p);
+    }
+  pp.columns = static_cast<long long>(s.py) * s.hx;
   // Fewest chunks whose work area fits the cap (sizes asked of cuFFT without making plans).
   for (long long k = 1;; k *= 2) {
     pp.chunk = (pp.columns + k - 1) / k;
     const long long last = pp.columns - (pp.columns - 1) / pp.chunk * pp.chunk;
     CufftPlan probe;
-    std::size_t w = fft_plan(probe.get(), shape(pp.chunk), false);
+    std::size_t w = fft_plan(probe.get(), z_shape(s, pp.chunk), false);
     if (last != pp.chunk) {
       CufftPlan probe_last;
-      w = std::max(w, fft_plan(probe_last.get(), shape(last), false));
+      w = std::max(w, fft_plan(probe_last.get(), z_shape(s, last), false));
     }
     if (w <= work_cap || pp.chunk <= 64 || k >= 1024) break;
   }
   const long long last = pp.columns - (pp.columns - 1) / pp.chunk * pp.chunk;
   pp.cols = std::make_unique<CufftPlan>();
-  pp.work = std::max(pp.work, fft_plan(pp.cols->get(), shape(pp.chunk), make));
+  pp.work = std::max(pp.work, fft_plan(pp.cols->get(), z_shape(s, pp.chunk), make));
   if (last != pp.chunk) {
     pp.cols_last = std::make_unique<CufftPlan>();
-    pp.work = std::max(pp.work, fft_plan(pp.cols_last->get(), shape(last), make));
+    pp.work = std::max(pp.work, fft_plan(pp.cols_last->get(), z_shape(s, last), make));
   }
   return pp;
 }
@@ -240,12 +252,13 @@ std::size_t forward_work_cap(const Sizes& s) {
                                std::size_t{64} << 20);
 }
 
-// Views per batch chunk: about 256 MiB of slices and FFT images, 8 to 256 views (measured on an
-// H200: 256-view chunks beat 128 by 8% at N = 128 and 4% at N = 256; see bench/GPU_NOTES.md).
+// Views per batch chunk: about 512 MiB of slices and FFT images, 8 to 1024 views (measured on
+// an H100, 2026-12-13: at N = 128, 256 -> 1024 views per chunk went 0.99 -> 0.89 us per view;
+// at N = 256, 256 -> 512 went 4.22 -> 4.15; see bench/GPU_NOTES.md).
 int default_batch_views(const Sizes& s) {
   const std::size_t per_view = s.slice_elems * sizeof(math::cf32) + s.image_floats * sizeof(float);
-  const std::size_t target = std::size_t{256} << 20;
-  return static_cast<int>(std::clamp<std::size_t>(target / per_view, 8, 256));
+  const std::size_t target = std::size_t{512} << 20;
+  return static_cast<int>(std::clamp<std::size_t>(target / per_view, 8, 1024));
 }
 
 CudaMemoryPlan memory_for(const Sizes& s, int batch, std::size_t prepare_work,
@@ -503,8 +516,7 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
     FVR_CUFFT_CHECK(cufftSetStream(p->get(), stream.get()));
     FVR_CUFFT_CHECK(cufftSetWorkArea(p->get(), work.get()));
   };
-  for (auto& [planes, p] : pp.x) use(p.get());
-  use(pp.y.get());
+  for (auto& [planes, p] : pp.xy) use(p.get());
   use(pp.cols.get());
   use(pp.cols_last.get());
   use(pp.full.get());
@@ -521,30 +533,23 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
     FVR_CUFFT_CHECK(cufftExecR2C(pp.full->get(), re, cx));
     mark("r2c 3D");
   } else {
-    const auto runs = data_runs(s.nz, s.oz, s.pz);
-    for (const Run& r : runs)
-      if (r.count)
-        FVR_CUFFT_CHECK(cufftExecR2C(pp.x.at(r.count)->get(), re + r.begin * plane_floats,
-                                     cx + r.begin * plane_elems));
-    mark("x");
-    if (pp.mode == PrepareMode::skip_zeros_1d) {
-      // Only the planes that held data are non-zero after the x pass.
-      for (const Run& r : runs)
-        for (int z = r.begin; z < r.begin + r.count; ++z)
-          FVR_CUFFT_CHECK(
-              cufftExecC2C(pp.y->get(), cx + z * plane_elems, cx + z * plane_elems, CUFFT_FORWARD));
-      mark("y");
-    }
+    // 2D transforms of the planes that hold data; the zero planes stay zero until z.
+    for (const Run& r : data_runs(s.nz, s.oz, s.pz))
+      for (auto [z, count] : xy_pieces(r, pp.plane_chunk))
+        FVR_CUFFT_CHECK(cufftExecR2C(pp.xy.at(count)->get(), re + z * plane_floats,
+                                     cx + z * plane_elems));
+    mark("xy");
     for (long long c0 = 0; c0 < pp.columns; c0 += pp.chunk) {
       cufftHandle h = c0 + pp.chunk <= pp.columns ? pp.cols->get() : pp.cols_last->get();
       FVR_CUFFT_CHECK(cufftExecC2C(h, cx + c0, cx + c0, CUFFT_FORWARD));
     }
-    mark(pp.mode == PrepareMode::skip_zeros ? "zy" : "z");
+    mark("z");
   }
   stream.synchronize();
   times.fft3d_ms = elapsed_ms(*marks.front().second, *marks.back().second);
   std::ostringstream os;
   os.precision(3);
+  os << mode_name(pp.mode) << ": ";
   for (std::size_t i = 1; i < marks.size(); ++i)
     os << (i > 1 ? ", " : "") << marks[i].first << " "
        << elapsed_ms(*marks[i - 1].second, *marks[i].second) << " ms";
