@@ -21,6 +21,7 @@ include(core.cmake)     # geometry, filters, Fourier renderer accuracy, ray sum
 include(io.cmake)       # formats: reading real volumes, round trips, errors
 include(phantom.cmake)  # analytic phantoms
 include(cli.cmake)      # the fvr command end to end
+include(viewer.cmake)   # fvr view: arcball, mapping shader, display path vs fvr render
 if(FVR_HAVE_CUDA)
   include(cuda.cmake)    # CUDA backend against the CPU, analytic projections and itself
 endif()

@@ -42,7 +42,33 @@ struct IntensityMap {
   bool invert = false;  ///< y -> 1 - y after mapping
 };
 
-/// Maps the pixels to [0, 1] (NaN-free input assumed).
+/// Parses a mapping as the CLI and the viewer write it: "auto[:LO,HI]" (percentiles, also
+/// "percentile[:LO,HI]"), "scale:K" or "window:W,L". Throws fvr::Error with one line naming
+/// the text on anything else.
+IntensityMap parse_intensity_map(const std::string& text);
+
+/// Maps the pixels to [0, 1] (NaN-free input assumed): resolve_intensity_map, then
+/// apply_intensity_transform on every pixel.
 std::vector<float> map_intensity(const std::vector<float>& pixels, const IntensityMap& m);
+
+/// An IntensityMap reduced to what is applied to each pixel x, the one definition of the
+/// mapping (the CLI applies it on the CPU, the viewer's fragment shader on the GPU):
+///   t = transmission ? exp(-mu * x) : x
+///   y = constant ? 0 : clamp(a * t + b, 0, 1)
+///   y = invert ? 1 - y : y
+struct IntensityTransform {
+  double a = 1.0, b = 0.0;
+  bool constant = false;  ///< a percentile range of zero width: every pixel maps to 0
+  bool transmission = false;
+  double mu = 1.0;
+  bool invert = false;
+};
+
+/// Validates `m` and resolves it to a transform; the percentile mode takes its range from
+/// `pixels` (after the transmission step), the others ignore them.
+IntensityTransform resolve_intensity_map(const std::vector<float>& pixels, const IntensityMap& m);
+
+/// The per-pixel formula of IntensityTransform, in double precision.
+float apply_intensity_transform(const IntensityTransform& t, float x);
 
 }  // namespace fvr

@@ -58,6 +58,10 @@ void write_stack(const ImageStack& stack, const std::string& path);
 void write_png(const std::vector<float>& values01, int width, int height, const std::string& path,
                int bits = 8);
 
+/// Writes 8-bit RGB pixels (3 bytes a pixel, row 0 at the top) as a colour PNG, e.g. a screenshot.
+void write_png_rgb8(const std::vector<unsigned char>& rgb, int width, int height,
+                    const std::string& path);
+
 /// Throws fvr::Error unless a file can be created at `path` (its folder exists and is
 /// writable, and the path is not a directory). Creates nothing. Call before long work.
 void check_writable(const std::string& path);

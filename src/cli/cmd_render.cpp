@@ -48,40 +48,6 @@ struct RenderArgs {
               *map_opt = nullptr, *invert_opt = nullptr, *bits_opt = nullptr;
 };
 
-// "auto[:LO,HI]", "scale:K", "window:W,L".
-IntensityMap parse_map(const std::string& text) {
-  IntensityMap m;
-  std::string kind = text, rest;
-  if (auto c = text.find(':'); c != std::string::npos) {
-    kind = text.substr(0, c);
-    rest = text.substr(c + 1);
-  }
-  if (kind == "auto" || kind == "percentile") {
-    m.mode = MapMode::percentile;
-    if (!rest.empty()) {
-      std::vector<double> p = parse_numbers(rest, "--map auto", 2, 2);
-      if (!(p[0] >= 0 && p[0] < p[1] && p[1] <= 100))
-        throw Error("--map auto:LO,HI: need 0 <= LO < HI <= 100 (percentiles), got " + rest);
-      m.p_low = p[0];
-      m.p_high = p[1];
-    }
-  } else if (kind == "scale") {
-    if (rest.empty()) throw Error("--map scale:K needs the factor K, e.g. scale:0.01");
-    m.mode = MapMode::scale;
-    m.scale = parse_number(rest, "--map scale");
-  } else if (kind == "window") {
-    std::vector<double> w = parse_numbers(rest, "--map window", 2, 2);
-    if (!(w[0] > 0)) throw Error("--map window:W,L: the width W must be positive, got " + rest);
-    m.mode = MapMode::window;
-    m.window = w[0];
-    m.level = w[1];
-  } else {
-    throw Error("--map: unknown mapping '" + text +
-                "': expected auto[:LO,HI], scale:K or window:W,L");
-  }
-  return m;
-}
-
 // The views in the order they were given on the command line.
 std::vector<Mat3> collect_views(const RenderArgs& a) {
   std::vector<Mat3> out;
@@ -192,7 +158,7 @@ int run_render(RenderArgs& a) {
     throw Error("output '" + a.output + "': " +
                 (ext.empty() ? std::string("no extension") : "unknown extension '" + ext + "'") +
                 " (use .png, or .nrrd .nhdr .mha .mhd .tif .tiff for float32 line integrals)");
-  IntensityMap map = parse_map(a.map);
+  IntensityMap map = parse_intensity_map(a.map);
   if (a.exp_opt->count()) {
     if (!(a.mu > 0)) throw Error("--exp: the attenuation MU must be positive");
     map.transmission = true;

@@ -1,4 +1,4 @@
-// The `fvr` command: subcommands render, phantom, info and bench. Every failure is one line
+// The `fvr` command: subcommands render, phantom, info, bench and view. Every failure is one line
 // on stderr, "fvr: error: ...", and a non-zero exit (1 for errors, 2 for usage errors).
 #include <cstdio>
 #include <iostream>
@@ -11,6 +11,8 @@
 #include "fvr_config.hpp"
 
 namespace fvr::cli {
+
+Command add_view_command(CLI::App& parent);  // cmd_view.cpp
 
 namespace {
 
@@ -67,7 +69,8 @@ int run(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer("\nRun 'fvr COMMAND --help' for a command's options.");
   std::vector<Command> commands = {add_render_command(app), add_phantom_command(app),
-                                   add_info_command(app), add_bench_command(app)};
+                                   add_info_command(app), add_bench_command(app),
+                                   add_view_command(app)};
 
   std::vector<std::string> args = normalise(argc, argv);
   if (args.size() <= 1) {

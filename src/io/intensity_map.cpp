@@ -1,6 +1,7 @@
 // Line integrals to [0, 1] display values (see IntensityMap in image.hpp).
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -25,9 +26,61 @@ double percentile(std::vector<double>& work, double p) {
 
 double clamp01(double y) { return y > 0.0 ? (y < 1.0 ? y : 1.0) : 0.0; }
 
+// `count` comma-separated finite numbers of a mapping's parameters.
+std::vector<double> map_numbers(const std::string& text, std::size_t count, const std::string& what) {
+  std::vector<double> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, comma - start);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
+      throw Error("mapping " + what + ": expected " + std::to_string(count) +
+                  " comma-separated numbers, got '" + text + "'");
+    out.push_back(v);
+    start = comma + 1;
+  }
+  if (out.size() != count)
+    throw Error("mapping " + what + ": expected " + std::to_string(count) +
+                " comma-separated numbers, got '" + text + "'");
+  return out;
+}
+
 }  // namespace
 
-std::vector<float> map_intensity(const std::vector<float>& pixels, const IntensityMap& m) {
+IntensityMap parse_intensity_map(const std::string& text) {
+  IntensityMap m;
+  std::string kind = text, rest;
+  if (auto c = text.find(':'); c != std::string::npos) {
+    kind = text.substr(0, c);
+    rest = text.substr(c + 1);
+  }
+  if (kind == "auto" || kind == "percentile") {
+    m.mode = MapMode::percentile;
+    if (!rest.empty()) {
+      std::vector<double> p = map_numbers(rest, 2, "auto:LO,HI");
+      if (!(p[0] >= 0 && p[0] < p[1] && p[1] <= 100))
+        throw Error("mapping auto:LO,HI: need 0 <= LO < HI <= 100 (percentiles), got " + rest);
+      m.p_low = p[0];
+      m.p_high = p[1];
+    }
+  } else if (kind == "scale") {
+    m.mode = MapMode::scale;
+    m.scale = map_numbers(rest, 1, "scale:K")[0];
+  } else if (kind == "window") {
+    std::vector<double> w = map_numbers(rest, 2, "window:W,L");
+    if (!(w[0] > 0)) throw Error("mapping window:W,L: the width W must be positive, got " + rest);
+    m.mode = MapMode::window;
+    m.window = w[0];
+    m.level = w[1];
+  } else {
+    throw Error("unknown mapping '" + text + "': expected auto[:LO,HI], scale:K or window:W,L");
+  }
+  return m;
+}
+
+IntensityTransform resolve_intensity_map(const std::vector<float>& pixels, const IntensityMap& m) {
   if (m.transmission && !std::isfinite(m.mu))
     throw Error("intensity map: transmission mu must be finite");
   if (m.mode == MapMode::scale && !std::isfinite(m.scale))
@@ -39,41 +92,48 @@ std::vector<float> map_intensity(const std::vector<float>& pixels, const Intensi
     throw Error("intensity map: percentiles must satisfy 0 <= low < high <= 100 (got " +
                 std::to_string(m.p_low) + ", " + std::to_string(m.p_high) + ")");
 
-  std::vector<double> x(pixels.begin(), pixels.end());
-  if (m.transmission)
-    for (double& v : x) v = std::exp(-m.mu * v);
-
-  // y = clamp(a * x + b) for every mode; `flat` marks a percentile range of zero width.
-  double a = 1.0, b = 0.0;
-  bool flat = false;
+  // y = clamp(a * t + b) for every mode; `constant` marks a percentile range of zero width.
+  IntensityTransform t;
+  t.transmission = m.transmission;
+  t.mu = m.mu;
+  t.invert = m.invert;
   switch (m.mode) {
     case MapMode::scale:
-      a = m.scale;
+      t.a = m.scale;
       break;
     case MapMode::window:
-      a = 1.0 / m.window;
-      b = -(m.level - m.window / 2) / m.window;
+      t.a = 1.0 / m.window;
+      t.b = -(m.level - m.window / 2) / m.window;
       break;
     case MapMode::percentile: {
-      if (x.empty()) break;
-      std::vector<double> work = x;
+      if (pixels.empty()) break;
+      std::vector<double> work(pixels.begin(), pixels.end());
+      if (m.transmission)
+        for (double& v : work) v = std::exp(-m.mu * v);
       const double lo = percentile(work, m.p_low), hi = percentile(work, m.p_high);
       if (hi > lo) {
-        a = 1.0 / (hi - lo);
-        b = -lo / (hi - lo);
+        t.a = 1.0 / (hi - lo);
+        t.b = -lo / (hi - lo);
       } else {
-        flat = true;  // a constant image has no range to stretch: it maps to 0
+        t.constant = true;  // a constant image has no range to stretch: it maps to 0
       }
       break;
     }
   }
+  return t;
+}
 
-  std::vector<float> out(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    double y = flat ? 0.0 : clamp01(a * x[i] + b);
-    if (m.invert) y = 1.0 - y;
-    out[i] = static_cast<float>(y);
-  }
+float apply_intensity_transform(const IntensityTransform& t, float x) {
+  double v = t.transmission ? std::exp(-t.mu * static_cast<double>(x)) : static_cast<double>(x);
+  double y = t.constant ? 0.0 : clamp01(t.a * v + t.b);
+  if (t.invert) y = 1.0 - y;
+  return static_cast<float>(y);
+}
+
+std::vector<float> map_intensity(const std::vector<float>& pixels, const IntensityMap& m) {
+  const IntensityTransform t = resolve_intensity_map(pixels, m);
+  std::vector<float> out(pixels.size());
+  for (std::size_t i = 0; i < pixels.size(); ++i) out[i] = apply_intensity_transform(t, pixels[i]);
   return out;
 }
 

@@ -34,11 +34,12 @@ struct PngWriter {
   ~PngWriter() { png_destroy_write_struct(&png, info ? &info : nullptr); }
 };
 
-bool encode(PngWriter& w, std::FILE* fp, int width, int height, int bits, png_bytepp rows) {
+bool encode(PngWriter& w, std::FILE* fp, int width, int height, int bits, int color_type,
+            png_bytepp rows) {
   if (setjmp(png_jmpbuf(w.png))) return false;
   png_init_io(w.png, fp);
   png_set_IHDR(w.png, w.info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height),
-               bits, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               bits, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                PNG_FILTER_TYPE_DEFAULT);
   png_write_info(w.png, w.info);
   png_write_image(w.png, rows);
@@ -47,8 +48,8 @@ bool encode(PngWriter& w, std::FILE* fp, int width, int height, int bits, png_by
 }
 
 void write_png_file(const std::vector<unsigned char>& pixels, int width, int height, int bits,
-                    const std::string& path) {
-  const std::size_t row_bytes = static_cast<std::size_t>(width) * (bits / 8);
+                    const std::string& path, int channels = 1) {
+  const std::size_t row_bytes = static_cast<std::size_t>(width) * (bits / 8) * channels;
   std::vector<png_bytep> rows(static_cast<std::size_t>(height));
   for (int b = 0; b < height; ++b)
     rows[static_cast<std::size_t>(b)] =
@@ -62,7 +63,8 @@ void write_png_file(const std::vector<unsigned char>& pixels, int width, int hei
   if (!w.png) throw Error("libpng could not start");
   w.info = png_create_info_struct(w.png);
   if (!w.info) throw Error("libpng could not start");
-  if (!encode(w, fp.get(), width, height, bits, rows.data()))
+  const int color_type = channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY;
+  if (!encode(w, fp.get(), width, height, bits, color_type, rows.data()))
     throw Error(std::string("libpng: ") + err.message);
   if (std::fclose(fp.release()) != 0) throw Error("write failed (disk full?)");
 }
@@ -100,6 +102,25 @@ void write_png(const std::vector<float>& values01, int width, int height, const 
   detail::StagedOutput out(path);
   try {
     write_png_file(pixels, width, height, bits, out.path());
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  out.commit();
+}
+
+void write_png_rgb8(const std::vector<unsigned char>& rgb, int width, int height,
+                    const std::string& path) {
+  check_writable(path);
+  if (width <= 0 || height <= 0)
+    throw Error(path + ": PNG size " + std::to_string(width) + "x" + std::to_string(height) +
+                " is not positive");
+  const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  if (rgb.size() != 3 * n)
+    throw Error(path + ": " + std::to_string(rgb.size()) + " bytes for a " +
+                std::to_string(width) + "x" + std::to_string(height) + " RGB PNG");
+  detail::StagedOutput out(path);
+  try {
+    write_png_file(rgb, width, height, 8, out.path(), 3);
   } catch (const Error& e) {
     throw Error(path + ": " + e.what());
   }
