@@ -1,0 +1,283 @@
+"""Type stubs of fvr._fvr, the compiled core of the fvr package (python/src/module.cpp).
+
+Kept in sync with the module by python/tests/test_api.py::test_stub_names_match_module.
+
+Conventions: arrays are NumPy order (a volume (nz, ny, nx), an image (H, W), a batch
+(B, H, W)); every vector (spacing, origin, centre, a rotation's rows and columns) is (x, y, z).
+Every failure fvr detects raises Error (a ValueError) with a one-line message.
+"""
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+#: Whether the CUDA backend was compiled in (a GPU may still be absent: see backend_available).
+has_cuda: bool
+#: Whether file formats (read_volume, writers) were compiled in.
+has_io: bool
+
+_Vec3 = Union[Tuple[float, float, float], Sequence[float], npt.ArrayLike]
+_Rotations = npt.ArrayLike  # (3, 3) or (B, 3, 3) numbers; a CUDA tensor is copied to the host
+_Pixel = Union[float, Tuple[float, float], "Detector"]
+
+class Error(ValueError):
+    """Every problem fvr detects: bad input, unreadable files, memory, CUDA failures."""
+
+def build_info() -> str:
+    """What was compiled in (FFTW, ITK, CUDA, ...) and what devices are present."""
+
+def backend_available(backend: str) -> bool:
+    """Whether backend ('cpu' or 'cuda') was compiled in and a device for it is present."""
+
+# ---- geometry ---------------------------------------------------------------------------------
+
+class Detector:
+    """The detector: width x height pixels of du x dv physical size (0: default)."""
+
+    width: int
+    height: int
+    du: float
+    dv: float
+    def __init__(self, width: int = 0, height: int = 0, du: float = 0.0, dv: float = 0.0) -> None: ...
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(height, width): the shape of one rendered image."""
+    def __eq__(self, other: object) -> bool: ...
+
+def rotation_x(deg: float) -> npt.NDArray[np.float64]:
+    """Rotation by deg degrees about x (right-handed), (3, 3) float64."""
+
+def rotation_y(deg: float) -> npt.NDArray[np.float64]:
+    """Rotation by deg degrees about y (right-handed), (3, 3) float64."""
+
+def rotation_z(deg: float) -> npt.NDArray[np.float64]:
+    """Rotation by deg degrees about z (right-handed), (3, 3) float64."""
+
+def rotation_from_azimuth_elevation(
+    azimuth: float, elevation: float = 0.0, roll: float = 0.0
+) -> npt.NDArray[np.float64]:
+    """R = Ry(azimuth) Rx(elevation) Rz(roll); (0, 0) is the identity (u = +x, v = +y, rays +z)."""
+
+def rotation_from_euler_zyz(alpha: float, beta: float, gamma: float) -> npt.NDArray[np.float64]:
+    """Intrinsic ZYZ Euler angles (cryo-EM): R = Rz(alpha) Ry(beta) Rz(gamma)."""
+
+def rotation_for_axis(axis: str) -> npt.NDArray[np.float64]:
+    """'z' = (u=x, v=y, ray +z), 'y' = (u=x, v=z, ray -y), 'x' = (u=y, v=z, ray +x); a leading
+    '-' reverses the ray and u."""
+
+def grid_rotation_from_world(direction: npt.ArrayLike, r_world: _Rotations) -> npt.NDArray[np.float64]:
+    """Views given in a file header's world axes, in the grid axes fvr renders in:
+    R_grid = direction^T R_world. (3, 3) in, (3, 3) out; (B, 3, 3) in, (B, 3, 3) out."""
+
+def turntable(n_views: int, elevation: float = 0.0) -> npt.NDArray[np.float64]:
+    """n_views rotations (n_views, 3, 3) evenly spaced in azimuth over 360 degrees."""
+
+def read_rotations(path: str) -> npt.NDArray[np.float64]:
+    """_Rotations from a text file, 9 numbers per view (row-major): (B, 3, 3)."""
+
+def validate_rotation(r: npt.ArrayLike, tol: float = 1e-6) -> None:
+    """Raises Error unless r is orthonormal with det +1 to within tol."""
+
+def parse_filter(text: str) -> str:
+    """The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:6'); Error if unknown."""
+
+# ---- volumes ----------------------------------------------------------------------------------
+
+class Volume:
+    """A volume in float32 with its geometry. From read_volume / read_raw / sample_phantom, or
+    from an array: the array (nz, ny, nx) is copied into the Volume (converted to float32 as
+    Renderer describes)."""
+
+    def __init__(
+        self,
+        array: npt.ArrayLike,
+        spacing: Optional[_Vec3] = None,
+        origin: Optional[_Vec3] = None,
+        direction: Optional[npt.ArrayLike] = None,
+    ) -> None: ...
+    @property
+    def array(self) -> npt.NDArray[np.float32]:
+        """The voxels (nz, ny, nx), C-contiguous float32: a view without copy that keeps the
+        Volume alive; writing to it changes the Volume."""
+    def __array__(self, dtype: Any = None, copy: Any = None) -> npt.NDArray[Any]: ...
+    @property
+    def shape(self) -> Tuple[int, int, int]:
+        """(nz, ny, nx)."""
+    @property
+    def spacing(self) -> Tuple[float, float, float]:
+        """Voxel size along (x, y, z), e.g. mm."""
+    @property
+    def origin(self) -> Tuple[float, float, float]:
+        """Physical position of voxel (0, 0, 0) from the header, (x, y, z)."""
+    @property
+    def direction(self) -> npt.NDArray[np.float64]:
+        """Header direction cosines (3, 3); columns are the grid axes in world axes."""
+    @property
+    def format(self) -> str:
+        """e.g. 'NRRD', 'NIfTI', 'DICOM', 'VTI', 'raw', 'analytic phantom', 'array'."""
+    @property
+    def component_type(self) -> str:
+        """The voxel type in the file, e.g. 'int16' (the array is always float32)."""
+
+def read_volume(path: str) -> Volume:
+    """Reads NRRD (.nrrd, .nhdr), MetaImage (.mha, .mhd), NIfTI (.nii, .nii.gz), a DICOM series
+    (a folder), TIFF stacks, VTK legacy (.vtk), VTK XML (.vti), or 'phantom:NAME[:N]' (N^3 voxels,
+    default 128) exactly as the command line does. Every voxel type becomes float32."""
+
+def read_raw(
+    path: str,
+    shape: Sequence[int],
+    dtype: str = "float32",
+    spacing: Optional[_Vec3] = None,
+    big_endian: bool = False,
+    header_bytes: int = 0,
+) -> Volume:
+    """Headerless raw voxels, x fastest; shape is (nz, ny, nx); dtype one of int8 uint8 int16
+    uint16 int32 uint32 float32 float64."""
+
+def write_volume(path: str, volume: Union[Volume, npt.ArrayLike], spacing: Optional[_Vec3] = None) -> None:
+    """Writes float32 NRRD, MetaImage, NIfTI or TIFF by extension (.raw: the voxels only)."""
+
+def write_image(path: str, image: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
+    """Writes an (H, W) image as float32 .nrrd/.nhdr/.mha/.mhd/.tif with its pixel size."""
+
+def write_stack(path: str, stack: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
+    """Writes a (B, H, W) batch as one 3D float32 file (W x H x B)."""
+
+def write_png(path: str, values: npt.ArrayLike, bits: int = 8) -> None:
+    """Writes display values in [0, 1] (H, W) as an 8- or 16-bit grey PNG, row 0 at the top."""
+
+def map_intensity(
+    image: npt.ArrayLike,
+    mode: str = "percentile",
+    scale: float = 1.0,
+    window: float = 1.0,
+    level: float = 0.5,
+    p_low: float = 0.5,
+    p_high: float = 99.5,
+    transmission: bool = False,
+    mu: float = 1.0,
+    invert: bool = False,
+) -> npt.NDArray[np.float32]:
+    """Line integrals (H, W) to display values in [0, 1]: mode 'percentile' (or 'auto'),
+    'scale' or 'window'; transmission first applies exp(-mu x)."""
+
+# ---- phantoms ---------------------------------------------------------------------------------
+
+class Phantom:
+    """Gaussians and ellipsoids with exact line integrals, in physical coordinates relative to
+    the volume's default rotation centre."""
+
+    def value(self, point: _Vec3) -> float: ...
+    def line_integral(self, point: _Vec3, direction: _Vec3) -> float: ...
+    @property
+    def gaussian_count(self) -> int: ...
+    @property
+    def ellipsoid_count(self) -> int: ...
+
+def make_phantom(name: str, shape: Union[int, Sequence[int]], spacing: Optional[_Vec3] = None) -> Phantom:
+    """'gaussians' or 'shepp-logan', fitted to a volume of this shape (nz, ny, nx) and spacing."""
+
+def sample_phantom(phantom: Phantom, shape: Union[int, Sequence[int]], spacing: Optional[_Vec3] = None) -> Volume:
+    """The phantom sampled at the voxel centres of a grid of this shape (nz, ny, nx)."""
+
+def analytic_projection(
+    phantom: Phantom, rotations: _Rotations, detector: Detector, centre: Optional[_Vec3] = None
+) -> npt.NDArray[np.float32]:
+    """Exact line integrals for one view (H, W) or a batch (B, H, W) on a resolved detector
+    (e.g. Renderer.detector); centre is physical, relative to the phantom origin."""
+
+# ---- rendering --------------------------------------------------------------------------------
+
+class Renderer:
+    """A prepared volume (the plan): pad, pre-compensate, 3D FFT, once; then any number of views.
+
+    volume: a Volume (its spacing is used unless spacing is given), a NumPy array (nz, ny, nx)
+    or anything numpy.asarray reads as one (a CPU tensor), or a CUDA array (PyTorch, CuPy:
+    copied to the host first). The array must be 3D and C-contiguous; float32 in native byte
+    order is read in place (no copy on the Python side; the library copies it once, without the
+    GIL, into the volume it prepares), any other real dtype (bool, integers, float16, float64)
+    is converted by NumPy's astype(float32); complex, object and non-finite volumes are refused.
+    The array is not modified, and the renderer keeps no reference to it.
+    spacing: voxel size (x, y, z), default (1, 1, 1) for arrays.
+    filter: 'nearest', 'trilinear', 'sinc[:W]', 'cubic', 'kb[:W[:BETA]]'.
+    size: detector pixels, an integer or (width, height); pixel: pixel size du or (du, dv);
+    centre: rotation centre in continuous voxel indices (x, y, z). Defaults as geometry.hpp.
+    threads: CPU threads (0: all cores).
+    """
+
+    def __init__(
+        self,
+        volume: Union[Volume, npt.ArrayLike, Any],
+        spacing: Optional[_Vec3] = None,
+        *,
+        pad: float = 2.0,
+        filter: Optional[str] = "trilinear",
+        compensate: bool = True,
+        backend: str = "cpu",
+        method: str = "fourier",
+        size: Optional[Union[int, Tuple[int, int]]] = None,
+        pixel: Optional[Union[float, Tuple[float, float]]] = None,
+        centre: Optional[_Vec3] = None,
+        full_period: bool = False,
+        ray_step: float = 0.5,
+        threads: int = 0,
+    ) -> None: ...
+    def render(
+        self, rotations: _Rotations, *, out: Any = None, device: Optional[str] = None
+    ) -> Any:
+        """One rotation (3, 3) -> (H, W) float32; a batch (B, 3, 3) -> (B, H, W) float32.
+
+        out: a C-contiguous float32 NumPy array of that shape, or (CUDA backend) a CUDA array with
+        __cuda_array_interface__ (PyTorch, CuPy); written in place and returned. Its stream entry
+        is waited on before writing. device='cuda' (CUDA backend) returns a DeviceArray instead of
+        a NumPy array. Every view is validated before any work: no partial output on error."""
+    def _bench_cpp_loop(self, rotation: _Rotations, n: int) -> float:
+        """Seconds for n calls of the C++ render of one view, timed in C++ (for benchmarks)."""
+    @property
+    def detector(self) -> Detector:
+        """The resolved detector every image has."""
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(H, W) of one image."""
+    @property
+    def description(self) -> str:
+        """e.g. 'fourier/cpu trilinear pad 2 (64x64x64 -> 128x128x128, ...)'."""
+    @property
+    def renders_to_device(self) -> bool:
+        """Whether render(..., device='cuda') and CUDA out= work (the CUDA backend)."""
+    @property
+    def times(self) -> dict[str, float]:
+        """Stage times in ms: upload, prepare, fft3d (once); slice, ifft2d, crop, total (last call)."""
+    @property
+    def memory(self) -> dict[str, Any]:
+        """The memory plan in bytes: padded (x, y, z), fft_width, fft_height, volume_bytes,
+        spectrum_bytes, per_view_bytes, total_bytes."""
+
+class DeviceArray:
+    """Rendered images in GPU memory (CUDA builds). Give it to torch.from_dlpack,
+    cupy.from_dlpack or cupy.asarray (CUDA array interface): no copy; the memory lives as long as
+    any of them needs it. numpy() / numpy.asarray copy to the host."""
+
+    @property
+    def shape(self) -> Tuple[int, ...]: ...
+    @property
+    def dtype(self) -> np.dtype[Any]: ...
+    @property
+    def ptr(self) -> int:
+        """The device address of element 0."""
+    def __dlpack_device__(self) -> Tuple[int, int]: ...
+    def __dlpack__(
+        self,
+        *,
+        stream: Optional[int] = None,
+        max_version: Optional[Tuple[int, int]] = None,
+        dl_device: Optional[Tuple[int, int]] = None,
+        copy: Optional[bool] = None,
+    ) -> Any:
+        """An unversioned DLPack capsule ('dltensor'); the images are complete, so no stream waits."""
+    @property
+    def __cuda_array_interface__(self) -> dict[str, Any]: ...
+    def numpy(self) -> npt.NDArray[np.float32]: ...
+    def __array__(self, dtype: Any = None, copy: Any = None) -> npt.NDArray[Any]: ...
