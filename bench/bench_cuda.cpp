@@ -312,6 +312,67 @@ void bench_chunks(int n, std::FILE* out, std::ostringstream& json) {
 }
 
 // Slice kernel block shapes at one size: single-view slice time and batched slice time per view.
+// The spectrum's memory order (linear rows against 2 x 4 x 1 bricks): preparation, single
+// views (random orientations and 1-degree steps), batches, and the wide filters.
+void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) {
+  Sample smp = make_sample(n);
+  std::fprintf(out, "\nSpectrum order at N=%d (device us median [min]; batch wall us per view)\n", n);
+  json << "  \"orders_" << n << "\": [";
+  bool first = true;
+  for (auto [order, name] : {std::pair{detail::SpectrumOrder::linear, "linear"},
+                             std::pair{detail::SpectrumOrder::bricked, "bricked"}}) {
+    for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::cubic},
+                         FilterSpec{FilterKind::kaiser_bessel, 6}}) {
+      RenderOptions opt;
+      opt.backend = Backend::cuda;
+      opt.filter = f;
+      detail::FourierCudaTuning t;
+      t.order = order;
+      detail::FourierCuda r(smp.volume, opt, t);
+      const Detector& d = r.detector();
+      const std::size_t npix = static_cast<std::size_t>(d.width) * d.height;
+      detail::DeviceFloats d1(npix);
+      std::vector<Mat3> views = random_views(std::max(repeats, 64), 4321u + n);
+      std::vector<double> a, b;
+      for (int i = 0; i < 10; ++i) r.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
+      for (std::size_t i = 0; i < views.size(); ++i) {
+        r.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
+        a.push_back(1e3 * r.last_view_device_ms());
+      }
+      std::vector<Mat3> turn = turntable(180, 20);
+      for (const Mat3& m : turn) {
+        r.render_device(std::span<const Mat3>(&m, 1), d1.data());
+        b.push_back(1e3 * r.last_view_device_ms());
+      }
+      double batch = 0;
+      if (f.kind == FilterKind::trilinear) {
+        std::vector<Mat3> many = random_views(2 * r.batch_views(), 78);
+        detail::DeviceFloats db(many.size() * npix);
+        r.render_device(many, db.data());
+        std::vector<double> c;
+        for (int rep = 0; rep < 3; ++rep) {
+          auto t0 = Clock::now();
+          r.render_device(many, db.data());
+          c.push_back(1e3 * wall_ms(t0) / many.size());
+        }
+        batch = stat(c).median;
+      }
+      const double err = accuracy(r, smp.phantom);
+      std::fprintf(out, "  %-8s %-10s fft+layout %.2f ms (%s); view %.1f [%.1f]; 1-deg %.1f; batch %.3f; error %.2e\n",
+                   name, filter_name(f).c_str(), r.times().fft3d_ms, r.prepare_report().c_str(),
+                   stat(a).median, stat(a).min, stat(b).median, batch, err);
+      json << (first ? "" : ", ") << "{\"order\": \"" << name << "\", \"filter\": \""
+           << filter_name(f) << "\", \"fft3d_ms\": " << r.times().fft3d_ms
+           << ", \"view_us\": " << stat(a).median << ", \"view_min_us\": " << stat(a).min
+           << ", \"turntable_us\": " << stat(b).median << ", \"batch_us\": " << batch
+           << ", \"error\": " << err << "}";
+      first = false;
+    }
+  }
+  std::fprintf(out, "\n");
+  json << "],\n";
+}
+
 // The inverse FFT alone at the view's size and at the next sizes cuFFT handles well: whether a
 // larger period (more slice samples) would buy a faster transform.
 void bench_c2r_sizes(int n, std::FILE* out, std::ostringstream& json) {
@@ -572,6 +633,9 @@ int run(int argc, char** argv) {
     for (int n : sizes) top = std::max(top, std::min(n, 512));
     if (top) bench_filters(top, repeats, stdout, json);
     if (top) bench_c2r_sizes(top, stdout, json);
+    for (int n : {256, 512})
+      if (std::find(sizes.begin(), sizes.end(), n) != sizes.end())
+        bench_orders(n, repeats, stdout, json);
     for (int n : {128, 256})
       if (std::find(sizes.begin(), sizes.end(), n) != sizes.end()) bench_chunks(n, stdout, json);
     detail::CudaDeviceInfo info = detail::cuda_device_info();

@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # On a GPU machine, in one go: build (unless .devrun/ holds prebuilt binaries, see
 # scripts/collect-devlibs.sh), the CUDA tests, compute-sanitizer memcheck on a small case, the
-# benchmarks and the PyTorch peer comparison. Logs go to $OUT (default: gpu-run-out/).
-#   scripts/gpu-run.sh [info] [tests] [memcheck] [bench] [peer]   (default: all of them)
+# benchmarks, the PyTorch peer comparison, the viewer's CUDA-OpenGL interop test
+# (scripts/gpu-viewer.sh) and the Python package's GPU tests (scripts/gpu-python.sh). Logs go
+# to $OUT (default: gpu-run-out/), the last two in $OUT/viewer and $OUT/python.
+#   scripts/gpu-run.sh [info] [tests] [memcheck] [bench] [peer] [viewer] [python]
+#   (default: all of them)
 # FVR_BENCH_SIZES (default 128,256,512,1024) and FVR_PEER_SIZES (128,256,512) pick the sizes;
 # T_TESTS, T_MEMCHECK, T_BENCH, T_PEER the time limits of the stages, in seconds.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-$PWD/gpu-run-out}
 mkdir -p "$OUT"
-stages=${*:-info tests memcheck bench peer}
+stages=${*:-info tests memcheck bench peer viewer python}
 has() { [[ " $stages " == *" $1 "* ]]; }
 
 if [[ -x .devrun/bin/test_cuda && -x .devrun/bin/fvr_bench_cuda ]]; then
@@ -61,4 +64,6 @@ has bench && TAIL=70 step bench "${T_BENCH:-480}" "$bench" --sizes "${FVR_BENCH_
   --largest --json "$OUT/bench.json"
 has peer && TAIL=30 step peer "${T_PEER:-480}" python3 bench/peer_torch.py --bench "$bench" \
   --sizes "${FVR_PEER_SIZES:-128,256,512}" --json "$OUT/peer.json"
+has viewer && TAIL=30 step viewer "${T_VIEWER:-240}" env OUT="$OUT/viewer" bash scripts/gpu-viewer.sh
+has python && TAIL=30 step python "${T_PYTHON:-420}" env OUT="$OUT/python" bash scripts/gpu-python.sh
 exit $status

@@ -246,6 +246,39 @@ TEST(CudaFourier, ForwardFftModesAgree) {
   }
 }
 
+// The bricked spectrum (math::stored_offset<true>, rows padded to an even length, the
+// re-layout kernel) against the CPU's linear one, for every filter, both forward-FFT modes and
+// a centre near a corner (taps that wrap take the general lookup path).
+TEST(CudaFourier, BrickedSpectrumMatchesTheCpu) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {40, 36, 33};  // padded 80 x 72 x 66: py % 4 == 0, rows of 41 -> 42
+  const Vec3 spacing = {1, 1.1, 0.9};
+  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  for (std::optional<Vec3> centre :
+       {std::optional<Vec3>{}, std::optional<Vec3>{Vec3{1.5, 30.2, 20}}}) {
+    for (const FilterSpec& f : filters_under_test()) {
+      RenderOptions opt;
+      opt.filter = f;
+      opt.centre = centre;
+      opt.threads = 2;
+      auto cpu = make_renderer(v, opt);
+      const std::vector<float> expected = render_views(*cpu, oblique_views());
+      opt.backend = Backend::cuda;
+      for (detail::PrepareMode mode : {detail::PrepareMode::plain_3d, detail::PrepareMode::skip_zeros}) {
+        detail::FourierCudaTuning t;
+        t.prepare = mode;
+        t.order = detail::SpectrumOrder::bricked;
+        detail::FourierCuda r(v, opt, t);
+        EXPECT_NE(r.description().find("bricked"), std::string::npos) << r.description();
+        const double e = test::rel_l2(render_views(r, oblique_views()), expected);
+        std::printf("bricked, %s, mode %d, %s: %.2e\n", filter_name(f).c_str(),
+                    static_cast<int>(mode), centre ? "off-centre" : "default centre", e);
+        EXPECT_LE(e, test::tol::kCudaVsCpu) << filter_name(f);
+      }
+    }
+  }
+}
+
 TEST(CudaRaycast, MatchesCpuAndAnalyticProjections) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {48, 44, 40};

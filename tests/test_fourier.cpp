@@ -5,8 +5,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <random>
+#include <type_traits>
 
 #include "common/fourier_plan.hpp"
+#include "common/slice_math.hpp"
 #include "fvr/error.hpp"
 #include "fvr/io.hpp"
 #include "fvr/phantom.hpp"
@@ -279,6 +281,50 @@ TEST(FourierCpu, AgreesWithRaySumOnRealVolumes) {
       EXPECT_LE(err, test::tol::kFourierVsRaySumReal) << rel;
     }
   }
+}
+
+// The two memory orders of the spectrum (slice_math.hpp): the bricked offsets are a
+// permutation of the padded linear storage, and every filtered lookup reads the same values in
+// the same order from either, on both the fast and the wrap-around paths.
+TEST(SliceLookup, BrickedOrderMatchesLinear) {
+  math::SpectrumLayout L;
+  L.px = 12, L.py = 8, L.pz = 10, L.hx = 7, L.rx = 8;  // rows padded 7 -> 8
+  const std::size_t total = static_cast<std::size_t>(L.rx) * L.py * L.pz;
+  std::vector<int> hits(total, 0);
+  std::vector<math::cf32> linear(total, {0.f, 0.f}), bricked(total, {0.f, 0.f});
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  for (int z = 0; z < L.pz; ++z)
+    for (int y = 0; y < L.py; ++y)
+      for (int x = 0; x < L.rx; ++x) {
+        const auto lo = math::stored_offset<false>(L, x, y, z);
+        const auto bo = math::stored_offset<true>(L, x, y, z);
+        ASSERT_GE(bo, 0);
+        ASSERT_LT(static_cast<std::size_t>(bo), total);
+        ++hits[static_cast<std::size_t>(bo)];
+        linear[static_cast<std::size_t>(lo)] = {u(rng), u(rng)};
+        bricked[static_cast<std::size_t>(bo)] = linear[static_cast<std::size_t>(lo)];
+      }
+  for (int h : hits) ASSERT_EQ(h, 1);
+  // Fixed tap counts, as the backends instantiate them (kTaps = 0 would unroll 16^3 bodies).
+  auto check = [&]<int kTaps>(const char* name, std::integral_constant<int, kTaps>) {
+    const FilterParams f = resolve_filter(parse_filter(name), 2.0);
+    ASSERT_EQ(f.taps, kTaps) << name;
+    for (int i = 0; i < 500; ++i) {
+      // Inside the band and across its edges, where taps wrap around.
+      const float gx = 7.f * u(rng), gy = 5.f * u(rng), gz = 6.f * u(rng);
+      const math::cf32 a =
+          math::interpolate_spectrum_n<kTaps, false>(linear.data(), L, f, gx, gy, gz);
+      const math::cf32 b =
+          math::interpolate_spectrum_n<kTaps, true>(bricked.data(), L, f, gx, gy, gz);
+      ASSERT_EQ(a.re, b.re) << name << " at " << gx << "," << gy << "," << gz;
+      ASSERT_EQ(a.im, b.im) << name;
+    }
+  };
+  check("nearest", std::integral_constant<int, 1>{});
+  check("trilinear", std::integral_constant<int, 2>{});
+  check("cubic", std::integral_constant<int, 4>{});
+  check("kb:6", std::integral_constant<int, 6>{});
 }
 
 TEST(FourierCpu, BadInputsGetClearErrors) {

@@ -8,6 +8,10 @@
 // transformed real-to-complex. Stored element (mx, my, mz), mx in [0, px/2], then holds the
 // spectrum at centred frequency (mx - px/2, my - py/2, mz - pz/2): the zero frequency is at
 // (px/2, py/2, pz/2), and only the half kx <= 0 is stored; kx > 0 is read as conj(F(-k)).
+//
+// Two memory orders of the stored elements, chosen by the template argument kBricked of the
+// lookups (see stored_offset): linear rows (FFTW's and cuFFT's output, the CPU's), and bricks
+// of 2 x 4 x 1 elements (the CUDA backend's, after a re-layout pass).
 #include <cstdint>
 
 #include "common/filter_math.hpp"
@@ -24,7 +28,28 @@ struct alignas(8) cf32 {
 struct SpectrumLayout {
   int px = 0, py = 0, pz = 0;  // padded sizes (even)
   int hx = 0;                  // px / 2 + 1: stored x extent
+  int rx = 0;                  // elements per stored row (>= hx; even when bricked); 0: hx
 };
+
+FVR_HD std::int64_t row_stride(const SpectrumLayout& L) { return L.rx > 0 ? L.rx : L.hx; }
+
+// Where stored element (mx, my, mz) lives. Linear: rows of row_stride() elements, x fastest.
+// Bricked (py a multiple of 4, row_stride() even): each group of 4 consecutive rows of a plane
+// (my = 4j ... 4j + 3) keeps its place, and within it the x pairs (mx, mx + 1), mx even, of
+// the four rows form one brick of 8 elements (64 bytes, the GPU's L2 fetch). A slice whose
+// normal is near x then touches a brick per 4 rows where linear rows cost a 64-byte fetch per
+// row for the 2 elements used (25 instead of 67 MB per view at 512^3, pad 2); the other
+// orientations stay within a factor 2.5 of linear (bench/GPU_NOTES.md).
+template <bool kBricked = false>
+FVR_HD std::int64_t stored_offset(const SpectrumLayout& L, int mx, int my, int mz) {
+  const std::int64_t rx = row_stride(L);
+  if constexpr (!kBricked) {
+    return (static_cast<std::int64_t>(mz) * L.py + my) * rx + mx;
+  } else {
+    const std::int64_t group = (static_cast<std::int64_t>(mz) * L.py + my) >> 2;
+    return group * 4 * rx + static_cast<std::int64_t>(mx >> 1) * 8 + ((my & 3) << 1) + (mx & 1);
+  }
+}
 
 // Per-view constants. Slice sample (p, q), p in [0, mu/2], q centred in [-mv/2, mv/2), reads
 // the spectrum at grid coordinates g = p * a0 + q * a1 (centred frequency units).
@@ -46,34 +71,33 @@ FVR_HD int wrap_centred(int a, int n) {  // into [-n/2, n/2) for |a| < 3n/2
 }
 
 // The two stored rows that hold F(., b, c): `direct` for a <= 0 and `mirror` for a > 0 (read
-// conjugated, by Hermitian symmetry), each as the element index of a = 0 in that row. Looking
-// the rows up once per (b, c) lets the slice loops skip that work for every x tap.
+// conjugated, by Hermitian symmetry), as stored (my, mz). Looking the rows up once per (b, c)
+// lets the slice loops skip that work for every x tap.
 struct SpectrumRows {
-  std::int64_t direct = 0, mirror = 0;
+  int dy = 0, dz = 0, my = 0, mz = 0;
 };
 
 FVR_HD SpectrumRows spectrum_rows(const SpectrumLayout& L, int b, int c) {
   b = wrap_centred(b, L.py);
   c = wrap_centred(c, L.pz);
   const int bm = wrap_centred(-b, L.py), cm = wrap_centred(-c, L.pz);
-  SpectrumRows r;
-  r.direct = (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx + L.px / 2;
-  r.mirror = (static_cast<std::int64_t>(cm + L.pz / 2) * L.py + (bm + L.py / 2)) * L.hx + L.px / 2;
-  return r;
+  return {b + L.py / 2, c + L.pz / 2, bm + L.py / 2, cm + L.pz / 2};
 }
 
 // F at integer centred frequency (a, ., .) of the rows `r`.
+template <bool kBricked = false>
 FVR_HD cf32 spectrum_in_rows(const cf32* spec, const SpectrumLayout& L, const SpectrumRows& r,
                              int a) {
   a = wrap_centred(a, L.px);
-  if (a <= 0) return spec[r.direct + a];
-  cf32 v = spec[r.mirror - a];
+  if (a <= 0) return spec[stored_offset<kBricked>(L, a + L.px / 2, r.dy, r.dz)];
+  cf32 v = spec[stored_offset<kBricked>(L, L.px / 2 - a, r.my, r.mz)];
   v.im = -v.im;
   return v;
 }
 
 // Where F at integer centred frequency (a, b, c) is stored, and whether it must be conjugated
 // (Hermitian symmetry: the half a > 0 is read as conj(F(-a, -b, -c))).
+template <bool kBricked = false>
 FVR_HD std::int64_t spectrum_offset(const SpectrumLayout& L, int a, int b, int c, bool& conj) {
   a = wrap_centred(a, L.px);
   b = wrap_centred(b, L.py);
@@ -84,12 +108,13 @@ FVR_HD std::int64_t spectrum_offset(const SpectrumLayout& L, int a, int b, int c
     b = wrap_centred(-b, L.py);
     c = wrap_centred(-c, L.pz);
   }
-  return (static_cast<std::int64_t>(c + L.pz / 2) * L.py + (b + L.py / 2)) * L.hx + (a + L.px / 2);
+  return stored_offset<kBricked>(L, a + L.px / 2, b + L.py / 2, c + L.pz / 2);
 }
 
+template <bool kBricked = false>
 FVR_HD cf32 spectrum_at(const cf32* spec, const SpectrumLayout& L, int a, int b, int c) {
   bool conj;
-  cf32 v = spec[spectrum_offset(L, a, b, c, conj)];
+  cf32 v = spec[spectrum_offset<kBricked>(L, a, b, c, conj)];
   if (conj) v.im = -v.im;
   return v;
 }
@@ -99,8 +124,8 @@ constexpr int kMaxTaps = 16;
 // The filtered value of the spectrum at grid coordinates g (generic over the filter; the
 // weights come from kernel_weight()). kTaps > 0 fixes the tap count at compile time (it must
 // equal f.taps) so that the weights stay in registers on the GPU; kTaps = 0 reads f.taps. Both
-// do the same operations in the same order.
-template <int kTaps>
+// do the same operations in the same order, in either memory order (kBricked).
+template <int kTaps, bool kBricked = false>
 FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
                                    const FilterParams& f, float gx, float gy, float gz) {
   constexpr int kSize = kTaps > 0 ? kTaps : kMaxTaps;
@@ -125,22 +150,30 @@ FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
   if ((direct || mirrored) && y0 > -hy && y0 + taps - 1 < hy && z0 > -hz && z0 + taps - 1 < hz) {
     const int step = direct ? 1 : -1;  // x stride in memory
     const int sb = direct ? 1 : -1;    // mirrored rows sit at (-b, -c)
-    const std::int64_t base_x = (direct ? x0 : -x0) + hx;
+    const int base_x = (direct ? x0 : -x0) + hx;
     FVR_UNROLL
     for (int tz = 0; tz < taps; ++tz) {
       FVR_UNROLL
       for (int ty = 0; ty < taps; ++ty) {
         float wyz = wy[ty] * wz[tz];
         if (wyz == 0.f) continue;
-        const cf32* row =
-            spec + ((static_cast<std::int64_t>(sb * (z0 + tz) + hz) * L.py + (sb * (y0 + ty) + hy)) *
-                        L.hx + base_x);
+        const int my = sb * (y0 + ty) + hy, mz = sb * (z0 + tz) + hz;
         float rr = 0.f, ii = 0.f;
-        FVR_UNROLL
-        for (int tx = 0; tx < taps; ++tx) {
-          cf32 v = row[step * tx];
-          rr += wx[tx] * v.re;
-          ii += wx[tx] * v.im;
+        if constexpr (!kBricked) {
+          const cf32* row = spec + stored_offset<false>(L, base_x, my, mz);
+          FVR_UNROLL
+          for (int tx = 0; tx < taps; ++tx) {
+            cf32 v = row[step * tx];
+            rr += wx[tx] * v.re;
+            ii += wx[tx] * v.im;
+          }
+        } else {
+          FVR_UNROLL
+          for (int tx = 0; tx < taps; ++tx) {
+            cf32 v = spec[stored_offset<true>(L, base_x + step * tx, my, mz)];
+            rr += wx[tx] * v.re;
+            ii += wx[tx] * v.im;
+          }
         }
         re += wyz * rr;
         im += wyz * (direct ? ii : -ii);
@@ -158,7 +191,7 @@ FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
       float rr = 0.f, ii = 0.f;
       FVR_UNROLL
       for (int tx = 0; tx < taps; ++tx) {
-        cf32 v = spectrum_in_rows(spec, L, rows, x0 + tx);
+        cf32 v = spectrum_in_rows<kBricked>(spec, L, rows, x0 + tx);
         rr += wx[tx] * v.re;
         ii += wx[tx] * v.im;
       }
@@ -171,12 +204,12 @@ FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
 
 FVR_HD cf32 interpolate_spectrum(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
                                  float gx, float gy, float gz) {
-  return interpolate_spectrum_n<0>(spec, L, f, gx, gy, gz);
+  return interpolate_spectrum_n<0, false>(spec, L, f, gx, gy, gz);
 }
 
 // One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
-// kTaps as for interpolate_spectrum_n().
-template <int kTaps>
+// kTaps and kBricked as for interpolate_spectrum_n().
+template <int kTaps, bool kBricked = false>
 FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
                            const SliceGeometry& G, int p, int q_centred) {
   float fp = static_cast<float>(p), fq = static_cast<float>(q_centred);
@@ -184,7 +217,7 @@ FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const Filt
   float gy = fp * G.a0[1] + fq * G.a1[1];
   float gz = fp * G.a0[2] + fq * G.a1[2];
   if (fabsf(gx) > G.band[0] || fabsf(gy) > G.band[1] || fabsf(gz) > G.band[2]) return {0.f, 0.f};
-  cf32 v = interpolate_spectrum_n<kTaps>(spec, L, f, gx, gy, gz);
+  cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, gx, gy, gz);
   if (G.shifted) {
     // e^{2 pi i phi}, phi reduced to [-0.5, 0.5) first so fp32 keeps its precision.
     float phi = fp * G.phase_u + fq * G.phase_v;
@@ -197,7 +230,7 @@ FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const Filt
 
 FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
                          const SliceGeometry& G, int p, int q_centred) {
-  return slice_sample_n<0>(spec, L, f, G, p, q_centred);
+  return slice_sample_n<0, false>(spec, L, f, G, p, q_centred);
 }
 
 }  // namespace fvr::math

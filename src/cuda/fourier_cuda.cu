@@ -54,13 +54,19 @@ struct Sizes {
   FourierPlan plan;
   math::SpectrumLayout layout{};
   int nx = 0, ny = 0, nz = 0;
-  int px = 0, py = 0, pz = 0, hx = 0, row = 0;
+  int px = 0, py = 0, pz = 0, hx = 0;
+  int rx = 0, row = 0;   // complex elements / floats per stored row (rx > hx: padding)
+  bool bricked = false;  // the spectrum is re-laid out in bricks after the FFT
   int ox = 0, oy = 0, oz = 0;  // origin mod P
   int mu = 0, mv = 0, hu = 0, w = 0, h = 0;
   std::size_t spectrum_floats = 0, slice_elems = 0, image_floats = 0, out_floats = 0;
 };
 
-Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+// Largest group of 4 rows the re-layout stages in shared memory (H100: 227 KiB per block).
+constexpr std::size_t kMaxBrickStage = std::size_t{200} << 10;
+
+Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt,
+                 SpectrumOrder order) {
   Sizes s;
   s.plan = make_fourier_plan(dims, spacing, opt);
   s.layout = s.plan.layout();
@@ -71,7 +77,16 @@ Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& op
   s.py = s.layout.py;
   s.pz = s.layout.pz;
   s.hx = s.layout.hx;
-  s.row = 2 * s.hx;
+  s.rx = s.hx;
+  if (order == SpectrumOrder::bricked && s.py % 4 == 0) {
+    const int rx = (s.hx + 1) / 2 * 2;  // bricks pair the elements of a row
+    if (4 * static_cast<std::size_t>(rx) * sizeof(math::cf32) <= kMaxBrickStage) {
+      s.bricked = true;
+      s.rx = rx;
+    }
+  }
+  s.layout.rx = s.rx;
+  s.row = 2 * s.rx;
   s.ox = mod(s.plan.origin[0], s.px);
   s.oy = mod(s.plan.origin[1], s.py);
   s.oz = mod(s.plan.origin[2], s.pz);
@@ -113,9 +128,9 @@ FftShape xy_shape(const Sizes& s, int planes) {
   f.rank = 2;
   f.n[0] = s.py, f.n[1] = s.px;
   f.inembed[0] = s.py, f.inembed[1] = s.row;
-  f.onembed[0] = s.py, f.onembed[1] = s.hx;
+  f.onembed[0] = s.py, f.onembed[1] = s.rx;
   f.idist = static_cast<long long>(s.py) * s.row;
-  f.odist = static_cast<long long>(s.py) * s.hx;
+  f.odist = static_cast<long long>(s.py) * s.rx;
   f.batch = planes;
   f.type = CUFFT_R2C;
   return f;
@@ -124,7 +139,7 @@ FftShape xy_shape(const Sizes& s, int planes) {
 FftShape z_shape(const Sizes& s, long long columns) {
   FftShape f;
   f.n[0] = f.inembed[0] = f.onembed[0] = s.pz;
-  f.istride = f.ostride = static_cast<long long>(s.py) * s.hx;
+  f.istride = f.ostride = static_cast<long long>(s.py) * s.rx;
   f.idist = f.odist = 1;
   f.batch = columns;
   return f;
@@ -135,7 +150,7 @@ FftShape full_shape(const Sizes& s) {
   f.rank = 3;
   f.n[0] = s.pz, f.n[1] = s.py, f.n[2] = s.px;
   f.inembed[0] = s.pz, f.inembed[1] = s.py, f.inembed[2] = s.row;
-  f.onembed[0] = s.pz, f.onembed[1] = s.py, f.onembed[2] = s.hx;
+  f.onembed[0] = s.pz, f.onembed[1] = s.py, f.onembed[2] = s.rx;
   f.idist = static_cast<long long>(s.spectrum_floats);
   f.odist = static_cast<long long>(s.spectrum_floats / 2);
   f.type = CUFFT_R2C;
@@ -219,7 +234,7 @@ PreparePlans make_prepare_plans(const Sizes& s, PrepareMode mode, bool make, std
       pp.work = std::max(pp.work, fft_plan(p->get(), xy_shape(s, count), make));
       pp.xy[count] = std::move(p);
     }
-  pp.columns = static_cast<long long>(s.py) * s.hx;
+  pp.columns = static_cast<long long>(s.py) * s.rx;
   // Fewest chunks whose work area fits the cap (sizes asked of cuFFT without making plans).
   for (long long k = 1;; k *= 2) {
     pp.chunk = (pp.columns + k - 1) / k;
@@ -293,7 +308,7 @@ std::string dims_text(const Dims3& d) {
 
 CudaMemoryPlan plan_fourier_cuda_memory(const Dims3& dims, const Vec3& spacing,
                                         const RenderOptions& opt, const FourierCudaTuning& tuning) {
-  Sizes s = make_sizes(dims, spacing, opt);
+  Sizes s = make_sizes(dims, spacing, opt, tuning.order);
   const int batch = tuning.batch_views > 0 ? tuning.batch_views : default_batch_views(s);
   std::size_t prepare_work = 0, view_work = 0;
   int chunks = 1;
@@ -391,6 +406,7 @@ struct FourierCuda::Impl {
     SliceArgs a;
     a.spec = reinterpret_cast<const math::cf32*>(spectrum.get());
     a.layout = s.layout;
+    a.bricked = s.bricked;
     a.filter = s.plan.filter;
     a.hu = s.hu;
     a.mv = s.mv;
@@ -425,7 +441,7 @@ struct FourierCuda::Impl {
 FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const FourierCudaTuning& tuning)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
-  m.s = make_sizes(v.dims, v.spacing, opt);
+  m.s = make_sizes(v.dims, v.spacing, opt, tuning.order);
   m.tuning = tuning;
   const Sizes& s = m.s;
   // Plans first (no work areas yet): their sizes go into the memory check.
@@ -460,7 +476,8 @@ FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const Fourie
   std::ostringstream os;
   os << "fourier/cuda " << filter_name(opt.filter) << (s.plan.compensate ? "" : " uncompensated")
      << " pad " << opt.pad << " (" << dims_text(v.dims) << " -> " << dims_text(s.plan.padded)
-     << ", image FFT " << s.mu << "x" << s.mv << ", " << cuda_device_info().name << ")";
+     << ", image FFT " << s.mu << "x" << s.mv << (s.bricked ? ", bricked spectrum" : "") << ", "
+     << cuda_device_info().name << ")";
   m.description = os.str();
 }
 
@@ -470,7 +487,7 @@ FourierCuda::~FourierCuda() = default;
 void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t view_work) {
   spectrum.allocate(s.spectrum_floats, "the padded spectrum");
   const std::size_t plane_floats = static_cast<std::size_t>(s.py) * s.row;
-  const std::size_t plane_elems = static_cast<std::size_t>(s.py) * s.hx;
+  const std::size_t plane_elems = static_cast<std::size_t>(s.py) * s.rx;
   Event e0, e1;
   {
     DeviceBuffer<float> d_vol(v.data.size(), "the volume");
@@ -544,6 +561,11 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
       FVR_CUFFT_CHECK(cufftExecC2C(h, cx + c0, cx + c0, CUFFT_FORWARD));
     }
     mark("z");
+  }
+  if (s.bricked) {
+    launch_brick(reinterpret_cast<math::cf32*>(cx),
+                 static_cast<std::size_t>(s.py) * s.pz / 4, s.rx, stream.get());
+    mark("bricks");
   }
   stream.synchronize();
   times.fft3d_ms = elapsed_ms(*marks.front().second, *marks.back().second);

@@ -27,6 +27,10 @@ struct PrepareArgs {
   float* out = nullptr;  // the padded volume (the spectrum buffer, as floats)
 };
 
+/// In place, linear rows -> math::stored_offset<true> bricks: every group of 4 rows of
+/// `row_elems` elements (even) each, `groups` of them, is permuted within itself.
+void launch_brick(math::cf32* spec, std::size_t groups, int row_elems, cudaStream_t s);
+
 /// all_planes: every padded plane is written (zeros where no data). Otherwise only the nz planes
 /// that hold data are written, every row of them; the caller zeroes the other planes.
 void launch_prepare(const PrepareArgs& a, bool all_planes, cudaStream_t s);
@@ -38,6 +42,7 @@ void launch_prepare(const PrepareArgs& a, bool all_planes, cudaStream_t s);
 struct SliceArgs {
   const math::cf32* spec = nullptr;
   math::SpectrumLayout layout{};
+  bool bricked = false;  // memory order of spec (picks the kernel; not a kernel argument)
   FilterParams filter{};
   int hu = 0, mv = 0;  // mu / 2 + 1 columns, mv rows
   math::cf32* out = nullptr;
@@ -64,7 +69,7 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
 void launch_crop(const CropArgs& a, int views, cudaStream_t s);
 
 /// The kernels' entry points.
-const void* slice_kernel_function(const FilterParams& f);
+const void* slice_kernel_function(const FilterParams& f, bool bricked);
 const void* crop_kernel_function();
 
 /// Single-view slice / crop kernel nodes of a graph, after `dep` (none if null); and new

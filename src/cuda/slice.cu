@@ -16,7 +16,7 @@ constexpr int kCropBlockX = 32, kCropBlockY = 8;
 // One thread per slice sample; blockIdx.z is the view. 2D blocks keep a warp's samples close
 // together in the spectrum, so neighbouring threads share cache lines. The parameter list is
 // relied on by launch_slice() and update_slice_node().
-template <FilterKind kKind, int kTaps>
+template <FilterKind kKind, int kTaps, bool kBricked>
 __global__ void __launch_bounds__(kSliceThreads)
     slice_kernel(SliceArgs a, math::SliceGeometry g, const math::SliceGeometry* geoms) {
   const int p = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
@@ -28,7 +28,7 @@ __global__ void __launch_bounds__(kSliceThreads)
   f.kind = kKind;  // a constant: kernel_weight's switch folds away
   if (kTaps > 0) f.taps = kTaps;
   const int qc = q < a.mv / 2 ? q : q - a.mv;
-  const math::cf32 v = math::slice_sample_n<kTaps>(a.spec, a.layout, f, G, p, qc);
+  const math::cf32 v = math::slice_sample_n<kTaps, kBricked>(a.spec, a.layout, f, G, p, qc);
   a.out[static_cast<std::size_t>(view) * a.out_stride + static_cast<std::size_t>(q) * a.hu + p] = v;
 }
 
@@ -43,8 +43,27 @@ __global__ void crop_kernel(CropArgs a) {
 }
 
 template <FilterKind kKind, int kTaps>
-const void* fn() {
-  return reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps>);
+const void* fn(bool bricked) {
+  return bricked ? reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, true>)
+                 : reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, false>);
+}
+
+// The re-layout: one block per group of 4 rows, staged through shared memory.
+__global__ void brick_kernel(math::cf32* spec, int row_elems) {
+  extern __shared__ float2 stage[];
+  const int n = 4 * row_elems;
+  math::cf32* g = spec + static_cast<std::size_t>(blockIdx.x) * n;
+  for (int i = static_cast<int>(threadIdx.x); i < n; i += static_cast<int>(blockDim.x)) {
+    const math::cf32 v = g[i];
+    stage[i] = make_float2(v.re, v.im);
+  }
+  __syncthreads();
+  // Element i of the bricked group: brick i / 8, row (i % 8) / 2, x 2 (i / 8) + i % 2.
+  for (int i = static_cast<int>(threadIdx.x); i < n; i += static_cast<int>(blockDim.x)) {
+    const int row = (i & 7) >> 1, x = ((i >> 3) << 1) | (i & 1);
+    const float2 v = stage[row * row_elems + x];
+    g[i] = math::cf32{v.x, v.y};
+  }
 }
 
 dim3 slice_block(const SliceArgs& a) {
@@ -68,25 +87,34 @@ dim3 crop_grid(const CropArgs& a, int views) {
 
 // Fixed tap counts for the default widths and the common Kaiser-Bessel / sinc widths; other
 // widths use the run-time tap count (weights in local memory: correct, slower).
-const void* slice_kernel_function(const FilterParams& f) {
+const void* slice_kernel_function(const FilterParams& f, bool b) {
   switch (f.kind) {
     case FilterKind::nearest:
-      return fn<FilterKind::nearest, 1>();
+      return fn<FilterKind::nearest, 1>(b);
     case FilterKind::trilinear:
-      return fn<FilterKind::trilinear, 2>();
+      return fn<FilterKind::trilinear, 2>(b);
     case FilterKind::cubic:
-      return fn<FilterKind::cubic, 4>();
+      return fn<FilterKind::cubic, 4>(b);
     case FilterKind::hamming_sinc:
-      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>();
-      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>();
-      return fn<FilterKind::hamming_sinc, 0>();
+      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>(b);
+      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>(b);
+      return fn<FilterKind::hamming_sinc, 0>(b);
     case FilterKind::kaiser_bessel:
-      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>();
-      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>();
-      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>();
-      return fn<FilterKind::kaiser_bessel, 0>();
+      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b);
+      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b);
+      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b);
+      return fn<FilterKind::kaiser_bessel, 0>(b);
   }
-  return fn<FilterKind::kaiser_bessel, 0>();
+  return fn<FilterKind::kaiser_bessel, 0>(b);
+}
+
+void launch_brick(math::cf32* spec, std::size_t groups, int row_elems, cudaStream_t s) {
+  const std::size_t smem = 4 * static_cast<std::size_t>(row_elems) * sizeof(float2);
+  FVR_CUDA_CHECK(cudaFuncSetAttribute(reinterpret_cast<const void*>(&brick_kernel),
+                                      cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                      static_cast<int>(smem)));
+  brick_kernel<<<static_cast<unsigned>(groups), 256, smem, s>>>(spec, row_elems);
+  FVR_CUDA_CHECK_LAUNCH("brick_kernel");
 }
 
 const void* crop_kernel_function() { return reinterpret_cast<const void*>(&crop_kernel); }
@@ -97,7 +125,7 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
   math::SliceGeometry geom = g;
   const math::SliceGeometry* ptr = geoms;
   void* params[] = {&args, &geom, &ptr};
-  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter), slice_grid(a, views),
+  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked), slice_grid(a, views),
                                   slice_block(a), params, 0, s));
   FVR_CUDA_CHECK_LAUNCH("slice_kernel");
 }
@@ -119,7 +147,7 @@ void with_slice_params(const SliceArgs& a, const math::SliceGeometry& g, Use&& u
   const math::SliceGeometry* ptr = nullptr;
   void* params[] = {&args, &geom, &ptr};
   cudaKernelNodeParams p{};
-  p.func = const_cast<void*>(slice_kernel_function(a.filter));
+  p.func = const_cast<void*>(slice_kernel_function(a.filter, a.bricked));
   p.gridDim = slice_grid(a, 1);
   p.blockDim = slice_block(a);
   p.sharedMemBytes = 0;
