@@ -11,8 +11,14 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(FVR_BUILD_TESTS "Build the tests" ON)
 option(FVR_BUILD_BENCH "Build the benchmarks" ON)
+set(FVR_BUILD_PYTHON "AUTO" CACHE STRING
+    "Build the Python module: AUTO (if pybind11 and the Python headers are found), ON, OFF")
+set_property(CACHE FVR_BUILD_PYTHON PROPERTY STRINGS AUTO ON OFF)
 set(FVR_WITH_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO (if nvcc is found), ON, OFF")
 set_property(CACHE FVR_WITH_CUDA PROPERTY STRINGS AUTO ON OFF)
+set(FVR_WITH_VIEWER "AUTO" CACHE STRING
+    "Build the viewer, fvr view: AUTO (if GLFW, EGL, OpenGL, Dear ImGui, giflib are found), ON, OFF")
+set_property(CACHE FVR_WITH_VIEWER PROPERTY STRINGS AUTO ON OFF)
 
 # ---- dependencies ----------------------------------------------------------------------------
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -65,6 +71,11 @@ if(FVR_HAVE_CUDA)
   add_subdirectory(src/cuda)   # CUDA backend
 endif()
 
+set(FVR_HAVE_VIEWER 0)
+if(NOT FVR_WITH_VIEWER STREQUAL "OFF")
+  add_subdirectory(src/viewer) # fvr view: GL display path, window, headless mode
+endif()
+
 add_library(fvr INTERFACE)
 target_link_libraries(fvr INTERFACE fvr_render fvr_io fvr_phantom fvr_common)
 add_subdirectory(src/cli)      # the fvr command
@@ -75,4 +86,7 @@ if(FVR_BUILD_TESTS)
 endif()
 if(FVR_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(NOT FVR_BUILD_PYTHON STREQUAL "OFF")
+  add_subdirectory(python)     # the Python package fvr (pybind11)
 endif()

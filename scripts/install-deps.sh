@@ -9,6 +9,11 @@ packages=(
   libpng-dev libtiff-dev
   libcli11-dev nlohmann-json3-dev  # command line and JSON output
   libgtest-dev                 # tests
+  libglfw3-dev libimgui-dev libgif-dev   # fvr view: window, panel (with its GLFW/GL3 backends), GIF
+  libopengl-dev libegl-dev libgl1-mesa-dri libegl-mesa0  # OpenGL + EGL (Mesa's llvmpipe without GPU)
+  xvfb xauth                   # viewer tests: a virtual X display (xvfb-run)
+  python3-dev pybind11-dev libdlpack-dev  # the Python module (headers only)
+  python3-numpy python3-pytest python3-matplotlib  # its tests and the example
 )
 missing=()
 for p in "${packages[@]}"; do
