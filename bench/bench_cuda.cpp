@@ -319,16 +319,15 @@ void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) 
   std::fprintf(out, "\nSpectrum order at N=%d (device us median [min]; batch wall us per view)\n", n);
   json << "  \"orders_" << n << "\": [";
   bool first = true;
-  for (auto [order, name] : {std::pair{detail::SpectrumOrder::linear, "linear"},
-                             std::pair{detail::SpectrumOrder::bricked, "bricked"}}) {
+  for (auto [order, name] : {std::pair{SpectrumOrder::linear, "linear"},
+                             std::pair{SpectrumOrder::bricked, "bricked"}}) {
     for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::cubic},
                          FilterSpec{FilterKind::kaiser_bessel, 6}}) {
       RenderOptions opt;
       opt.backend = Backend::cuda;
       opt.filter = f;
-      detail::FourierCudaTuning t;
-      t.order = order;
-      detail::FourierCuda r(smp.volume, opt, t);
+      opt.spectrum_order = order;
+      detail::FourierCuda r(smp.volume, opt);
       const Detector& d = r.detector();
       const std::size_t npix = static_cast<std::size_t>(d.width) * d.height;
       detail::DeviceFloats d1(npix);

@@ -246,10 +246,10 @@ TEST(CudaFourier, ForwardFftModesAgree) {
   }
 }
 
-// The bricked spectrum (math::stored_offset<true>, rows padded to an even length, the
-// re-layout kernel) against the CPU's linear one, for every filter, both forward-FFT modes and
-// a centre near a corner (taps that wrap take the general lookup path).
-TEST(CudaFourier, BrickedSpectrumMatchesTheCpu) {
+// Both spectrum orders (linear; bricked: math::stored_offset<true>, rows padded to an even
+// length, the re-layout kernel) against the CPU's linear one, for every filter, both
+// forward-FFT modes and a centre near a corner (taps that wrap take the general lookup path).
+TEST(CudaFourier, BothSpectrumOrdersMatchTheCpu) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 36, 33};  // padded 80 x 72 x 66: py % 4 == 0, rows of 41 -> 42
   const Vec3 spacing = {1, 1.1, 0.9};
@@ -264,17 +264,22 @@ TEST(CudaFourier, BrickedSpectrumMatchesTheCpu) {
       auto cpu = make_renderer(v, opt);
       const std::vector<float> expected = render_views(*cpu, oblique_views());
       opt.backend = Backend::cuda;
-      for (detail::PrepareMode mode : {detail::PrepareMode::plain_3d, detail::PrepareMode::skip_zeros}) {
-        detail::FourierCudaTuning t;
-        t.prepare = mode;
-        t.order = detail::SpectrumOrder::bricked;
-        detail::FourierCuda r(v, opt, t);
-        EXPECT_NE(r.description().find("bricked"), std::string::npos) << r.description();
-        const double e = test::rel_l2(render_views(r, oblique_views()), expected);
-        std::printf("bricked, %s, mode %d, %s: %.2e\n", filter_name(f).c_str(),
-                    static_cast<int>(mode), centre ? "off-centre" : "default centre", e);
-        EXPECT_LE(e, test::tol::kCudaVsCpu) << filter_name(f);
-      }
+      for (SpectrumOrder order : {SpectrumOrder::linear, SpectrumOrder::bricked})
+        for (detail::PrepareMode mode :
+             {detail::PrepareMode::plain_3d, detail::PrepareMode::skip_zeros}) {
+          opt.spectrum_order = order;
+          detail::FourierCudaTuning t;
+          t.prepare = mode;
+          detail::FourierCuda r(v, opt, t);
+          const bool bricked = order == SpectrumOrder::bricked;
+          EXPECT_EQ(r.description().find("bricked") != std::string::npos, bricked)
+              << r.description();
+          const double e = test::rel_l2(render_views(r, oblique_views()), expected);
+          std::printf("%s, %s, mode %d, %s: %.2e\n", bricked ? "bricked" : "linear",
+                      filter_name(f).c_str(), static_cast<int>(mode),
+                      centre ? "off-centre" : "default centre", e);
+          EXPECT_LE(e, test::tol::kCudaVsCpu) << filter_name(f);
+        }
     }
   }
 }
@@ -318,7 +323,11 @@ TEST(CudaMemory, DeviceMemoryIsCheckedBeforeAllocating) {
   opt.backend = Backend::cuda;
   MemoryPlan m = plan_memory(v.dims, v.spacing, opt);
   EXPECT_EQ(m.padded, (Dims3{64, 64, 64}));
-  EXPECT_EQ(m.spectrum_bytes, 64u * 64u * 66u * sizeof(float));
+  // Rows of 33 complex values, padded to 34 for the bricks (the default order here).
+  EXPECT_EQ(m.spectrum_bytes, 64u * 64u * 68u * sizeof(float));
+  RenderOptions lin = opt;
+  lin.spectrum_order = SpectrumOrder::linear;
+  EXPECT_EQ(plan_memory(v.dims, v.spacing, lin).spectrum_bytes, 64u * 64u * 66u * sizeof(float));
   EXPECT_GE(m.total_bytes, m.spectrum_bytes + m.volume_bytes);
   setenv("FVR_DEVICE_MEMORY_LIMIT", std::to_string(m.spectrum_bytes / 2).c_str(), 1);
   for (Method method : {Method::fourier, Method::raycast}) {

@@ -13,6 +13,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fvr/filter.hpp"
@@ -36,6 +37,15 @@ std::string method_name(Method m);
 /// Whether the backend was compiled in and a device for it is present.
 bool backend_available(Backend b);
 
+/// The memory order of the spectrum the CUDA backend's slices read (the CPU reads linear rows).
+enum class SpectrumOrder {
+  automatic,  ///< bricked where possible
+  linear,     ///< cuFFT's rows: the fastest preparation
+  bricked,    ///< 2 x 4 x 1 bricks of 64 bytes after one more pass over the spectrum (+3 ms at
+              ///< 512^3, pad 2, on an H100): views 15-25% faster, batches 25% (bench/RESULTS.md)
+};
+SpectrumOrder parse_spectrum_order(const std::string& s);
+
 struct RenderOptions {
   Method method = Method::fourier;
   Backend backend = Backend::cpu;
@@ -51,6 +61,7 @@ struct RenderOptions {
   /// on its grid (slower: about twice the pixels at pad 2).
   bool full_period = false;
   double ray_step = 0.5;     ///< ray sum: step along the ray in units of the smallest spacing
+  SpectrumOrder spectrum_order = SpectrumOrder::automatic;  ///< CUDA Fourier renderer only
   int threads = 0;           ///< CPU threads; 0: all cores
 };
 
@@ -74,6 +85,9 @@ struct MemoryPlan {
   std::size_t spectrum_bytes = 0;     ///< padded volume / half spectrum (in place)
   std::size_t per_view_bytes = 0;     ///< slice + image scratch for one view
   std::size_t total_bytes = 0;        ///< peak while preparing + one view per thread
+  /// Backend-specific detail, stage by stage, e.g. {"forward FFT work area", bytes}; what
+  /// `fvr info` lists. Empty where the fields above say it all.
+  std::vector<std::pair<std::string, std::size_t>> stages;
 };
 
 /// Plans the memory without allocating anything.

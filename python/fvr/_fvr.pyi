@@ -223,6 +223,7 @@ class Renderer:
         full_period: bool = False,
         ray_step: float = 0.5,
         threads: int = 0,
+        spectrum_order: str = "automatic",
     ) -> None: ...
     def render(
         self, rotations: _Rotations, *, out: Any = None, device: Optional[str] = None

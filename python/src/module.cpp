@@ -318,7 +318,8 @@ class PyRenderer {
  public:
   PyRenderer(py::handle volume, py::handle spacing, double pad, py::handle filter, bool compensate,
              const std::string& backend, const std::string& method, py::handle size,
-             py::handle pixel, py::handle centre, bool full_period, double ray_step, int threads) {
+             py::handle pixel, py::handle centre, bool full_period, double ray_step, int threads,
+             const std::string& spectrum_order) {
     fvr::RenderOptions opt;
     opt.backend = fvr::parse_backend(backend);
     opt.method = fvr::parse_method(method);
@@ -332,6 +333,7 @@ class PyRenderer {
     opt.full_period = full_period;
     opt.ray_step = ray_step;
     opt.threads = threads;
+    opt.spectrum_order = fvr::parse_spectrum_order(spectrum_order);
     if (!size.is_none()) {
       std::vector<int> s;
       if (py::isinstance<py::int_>(size)) s = {size.cast<int>()};
@@ -884,12 +886,13 @@ PYBIND11_MODULE(_fvr, m) {
   py::class_<PyRenderer>(m, "Renderer",
                          "A prepared volume (the plan); render() gives any number of views.")
       .def(py::init<py::handle, py::handle, double, py::handle, bool, const std::string&,
-                    const std::string&, py::handle, py::handle, py::handle, bool, double, int>(),
+                    const std::string&, py::handle, py::handle, py::handle, bool, double, int,
+                    const std::string&>(),
            "volume"_a, "spacing"_a = py::none(), py::kw_only(), "pad"_a = 2.0,
            "filter"_a = "trilinear", "compensate"_a = true, "backend"_a = "cpu",
            "method"_a = "fourier", "size"_a = py::none(), "pixel"_a = py::none(),
            "centre"_a = py::none(), "full_period"_a = false, "ray_step"_a = 0.5,
-           "threads"_a = 0,
+           "threads"_a = 0, "spectrum_order"_a = "automatic",
            "Prepares a volume (a fvr.Volume, or an array (nz, ny, nx): float32 C-contiguous read\n"
            "in place, other real dtypes converted by astype(float32)) for rendering: pad,\n"
            "pre-compensate, 3D FFT, once. spacing, centre: (x, y, z); size: W or (W, H);\n"

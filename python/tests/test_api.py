@@ -232,7 +232,11 @@ def longest_stall(func, *args):
 
 def test_gil_is_released_while_rendering(blob):
     r = fvr.Renderer(blob, threads=1)
-    gap, duration = longest_stall(r.render, fvr.turntable(1500, 10))
+    # Enough views for a call of about 0.3 s on this machine, whatever its speed.
+    t0 = time.perf_counter()
+    r.render(fvr.turntable(100, 10))
+    per_view = (time.perf_counter() - t0) / 100
+    gap, duration = longest_stall(r.render, fvr.turntable(max(100, int(0.3 / per_view)), 10))
     assert duration > 0.1 and gap < 0.25 * duration, (gap, duration)
     # Preparation too (pad 4: a 128 x 112 x 96 FFT, long enough to see a stall).
     gap, duration = longest_stall(lambda: fvr.Renderer(blob.array, pad=4, threads=1))

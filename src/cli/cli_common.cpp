@@ -245,6 +245,11 @@ void add_renderer_options(CLI::App& app, RendererArgs& a) {
   app.add_flag("--full-period", a.full_period,
                "inverse FFT over the padded extent (exact on-grid axis views, slower)")
       ->group(g);
+  app.add_option("--spectrum-order", a.spectrum_order,
+                 "cuda: spectrum memory order, automatic|linear|bricked (bricked: faster views, "
+                 "one more pass in preparation)")
+      ->capture_default_str()
+      ->group(g);
   app.add_option("--size", a.size, "detector pixels (default: the volume's largest extent)")
       ->type_name("WxH|N")
       ->group(g);
@@ -276,6 +281,7 @@ RenderOptions make_render_options(const RendererArgs& a) {
   resolve_filter(o.filter, o.pad);  // rejects bad widths now, before any reading
   o.compensate = !a.no_compensation;
   o.full_period = a.full_period;
+  o.spectrum_order = parse_spectrum_order(a.spectrum_order);
   if (!a.size.empty()) {
     std::vector<std::int64_t> s = parse_integers(a.size, "--size", 1, 2, true);
     for (std::int64_t v : s)

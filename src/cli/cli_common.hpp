@@ -80,6 +80,7 @@ struct RendererArgs {
   std::string method = "fourier", backend = "cpu", filter = "trilinear";
   double pad = 2.0;
   bool no_compensation = false, full_period = false;
+  std::string spectrum_order = "automatic";
   std::string size, pixel, centre;
   double step = 0.5;
   int threads = 0;

@@ -82,6 +82,7 @@ void print_volume(std::ostream& os, const LoadedInput& in, const RenderOptions& 
     print_row(os, "spectrum", format_bytes(m.spectrum_bytes), 2);
     print_row(os, "per view", format_bytes(m.per_view_bytes), 2);
   }
+  for (const auto& [stage, bytes] : m.stages) print_row(os, stage, format_bytes(bytes), 4);
   print_row(os, "total", format_bytes(m.total_bytes), 2);
   const std::size_t avail = detail::available_host_memory();
   print_row(os, "available host", format_bytes(avail), 2);

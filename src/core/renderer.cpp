@@ -34,6 +34,13 @@ bool backend_available(Backend b) {
 #endif
 }
 
+SpectrumOrder parse_spectrum_order(const std::string& s) {
+  if (s == "automatic" || s == "auto") return SpectrumOrder::automatic;
+  if (s == "linear") return SpectrumOrder::linear;
+  if (s == "bricked") return SpectrumOrder::bricked;
+  throw Error("unknown spectrum order '" + s + "': expected automatic, linear or bricked");
+}
+
 void Renderer::check_output(std::size_t views, std::span<float> out) const {
   const Detector& d = detector();
   std::size_t need = views * static_cast<std::size_t>(d.width) * static_cast<std::size_t>(d.height);

@@ -41,16 +41,8 @@ enum class PrepareMode {
   plain_3d,    ///< one cuFFT 3D real-to-complex plan over the whole padded volume
 };
 
-/// The memory order of the spectrum the slices read (math::stored_offset).
-enum class SpectrumOrder {
-  linear,   ///< cuFFT's rows, x fastest
-  bricked,  ///< 2 x 4 x 1 bricks of 64 bytes after a re-layout pass (needs py % 4 == 0,
-            ///< else linear is used)
-};
-
 struct FourierCudaTuning {
   PrepareMode prepare = PrepareMode::automatic;
-  SpectrumOrder order = SpectrumOrder::linear;
   int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
   int slice_block_x = 32;  ///< slice kernel blocks: this many threads along u, 256 in all
 };

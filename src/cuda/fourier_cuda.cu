@@ -65,8 +65,10 @@ struct Sizes {
 // Largest group of 4 rows the re-layout stages in shared memory (H100: 227 KiB per block).
 constexpr std::size_t kMaxBrickStage = std::size_t{200} << 10;
 
-Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt,
-                 SpectrumOrder order) {
+// The spectrum order: opt.spectrum_order; bricks need py % 4 == 0 and a group of 4 rows that
+// fits the re-layout's shared memory, else the rows stay linear.
+Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+  const SpectrumOrder order = opt.spectrum_order;
   Sizes s;
   s.plan = make_fourier_plan(dims, spacing, opt);
   s.layout = s.plan.layout();
@@ -78,7 +80,7 @@ Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& op
   s.pz = s.layout.pz;
   s.hx = s.layout.hx;
   s.rx = s.hx;
-  if (order == SpectrumOrder::bricked && s.py % 4 == 0) {
+  if (order != SpectrumOrder::linear && s.py % 4 == 0) {
     const int rx = (s.hx + 1) / 2 * 2;  // bricks pair the elements of a row
     if (4 * static_cast<std::size_t>(rx) * sizeof(math::cf32) <= kMaxBrickStage) {
       s.bricked = true;
@@ -308,7 +310,7 @@ std::string dims_text(const Dims3& d) {
 
 CudaMemoryPlan plan_fourier_cuda_memory(const Dims3& dims, const Vec3& spacing,
                                         const RenderOptions& opt, const FourierCudaTuning& tuning) {
-  Sizes s = make_sizes(dims, spacing, opt, tuning.order);
+  Sizes s = make_sizes(dims, spacing, opt);
   const int batch = tuning.batch_views > 0 ? tuning.batch_views : default_batch_views(s);
   std::size_t prepare_work = 0, view_work = 0;
   int chunks = 1;
@@ -350,6 +352,18 @@ MemoryPlan plan_memory_cuda(const Dims3& dims, const Vec3& spacing, const Render
   m.spectrum_bytes = c.spectrum;
   m.per_view_bytes = c.view;
   m.total_bytes = c.peak();
+  m.stages = {{"upload: the volume (freed before the FFT)", c.volume},
+              {"padded volume / spectrum", c.spectrum},
+              {"weight and crop tables", c.tables},
+              {"forward FFT work area" + std::string(c.prepare_work ? "" : " (no device to ask)") +
+                   (c.column_chunks > 1 ? ", columns in " + std::to_string(c.column_chunks) +
+                                              " chunks" : ""),
+               c.prepare_work},
+              {"one view: slice + FFT image + crop", c.view},
+              {"batch chunk of " + std::to_string(c.batch_views) + " views", c.batch},
+              {"inverse FFT work area", c.view_work},
+              {"peak while preparing", c.prepare_peak()},
+              {"peak while rendering", c.render_peak()}};
   return m;
 }
 
@@ -441,7 +455,7 @@ struct FourierCuda::Impl {
 FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const FourierCudaTuning& tuning)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
-  m.s = make_sizes(v.dims, v.spacing, opt, tuning.order);
+  m.s = make_sizes(v.dims, v.spacing, opt);
   m.tuning = tuning;
   const Sizes& s = m.s;
   // Plans first (no work areas yet): their sizes go into the memory check.
