@@ -35,7 +35,7 @@ struct CudaMemoryPlan {
 
 /// How the forward 3D FFT is done.
 enum class PrepareMode {
-  automatic,   ///< plain_3d for padded volumes up to 512^3, skip_zeros above (measured)
+  automatic,   ///< skip_zeros (measured faster at every size)
   skip_zeros,  ///< batched 2D r2c over (y, x) of the planes that hold data, then c2c along z
                ///< of every column (both in chunks where memory is short)
   plain_3d,    ///< one cuFFT 3D real-to-complex plan over the whole padded volume

@@ -172,13 +172,11 @@ FftShape view_shape(const Sizes& s, int views) {
   return f;
 }
 
-// Which forward FFT `automatic` means: cuFFT's own 3D plan while the padded volume is small
-// (measured on an H100, 2026-12-13: 0.18 ms at 256^3 padded, 1.3 ms at 512^3, no slower than
-// the passes), the passes that skip the zero planes above that.
-PrepareMode resolve_mode(const Sizes& s, PrepareMode m) {
-  if (m != PrepareMode::automatic) return m;
-  const double voxels = static_cast<double>(s.px) * s.py * s.pz;
-  return voxels <= 512.0 * 512.0 * 512.0 ? PrepareMode::plain_3d : PrepareMode::skip_zeros;
+// Which forward FFT `automatic` means: the passes that skip the zero planes, faster than
+// cuFFT's own 3D plan at every size measured (H100, 2026-12-13, run 5 of bench/GPU_NOTES.md:
+// 0.13 vs 0.20 ms at N = 128, 0.94 vs 1.50 at 256, 7.2 vs 12.5 at 512, 79 vs 156 at 1024).
+PrepareMode resolve_mode(const Sizes&, PrepareMode m) {
+  return m == PrepareMode::automatic ? PrepareMode::skip_zeros : m;
 }
 
 const char* mode_name(PrepareMode m) {
