@@ -28,16 +28,7 @@ namespace {
       GTEST_SKIP() << "no CUDA device present: the CUDA backend is not tested"; \
   } while (0)
 
-Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
-  Volume v;
-  v.dims = dims;
-  v.spacing = spacing;
-  v.data.resize(v.voxel_count());
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  for (float& x : v.data) x = u(rng);
-  return v;
-}
+using test::random_volume;
 
 const std::vector<Mat3>& oblique_views() {
   static const std::vector<Mat3> views = {rotation_from_azimuth_elevation(30, 20),

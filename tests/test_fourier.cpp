@@ -19,16 +19,7 @@
 namespace fvr {
 namespace {
 
-Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
-  Volume v;
-  v.dims = dims;
-  v.spacing = spacing;
-  v.data.resize(v.voxel_count());
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  for (float& x : v.data) x = u(rng);
-  return v;
-}
+using test::random_volume;
 
 // Direct sum along the ray for an axis view: pixel (a, b) sums the voxels whose position is
 // centre + (a - W/2) du u + (b - H/2) dv v + t ray, with du, dv equal to the voxel spacing.

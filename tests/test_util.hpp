@@ -6,14 +6,28 @@
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "fvr/geometry.hpp"
+#include "fvr/volume.hpp"
 
 namespace fvr::test {
 
 /// ||a - b|| / ||b|| in double precision. NaN anywhere gives NaN (so no comparison passes).
+// Uniform random voxels in [0, 1), reproducible from `seed`.
+inline Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
+  Volume v;
+  v.dims = dims;
+  v.spacing = spacing;
+  v.data.resize(v.voxel_count());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (float& x : v.data) x = u(rng);
+  return v;
+}
+
 inline double rel_l2(const std::vector<float>& a, const std::vector<float>& b) {
   if (a.size() != b.size() || b.empty()) return std::nan("");
   double num = 0, den = 0;
