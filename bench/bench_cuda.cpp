@@ -510,7 +510,7 @@ void print_table(const std::vector<SizeResult>& rs, std::FILE* out) {
                  r.ray_ms.median > 0 ? r.ray_ms.median / r.device_total.median : 0.0);
   std::fprintf(out, "\n  %-26s", "device memory peak");
   for (const auto& r : rs) std::fprintf(out, " %21s", gib(r.mem.peak()).c_str());
-  std::fprintf(out, "\n\nForward FFT passes (device time; the default, automatic, first)\n");
+  std::fprintf(out, "\n\nForward FFT passes (device time; the default, skip_zeros, first)\n");
   for (const auto& r : rs) {
     std::fprintf(out, "  N=%d default %s\n", r.n, r.prepare_report.c_str());
     for (const auto& [text, ms] : r.modes) std::fprintf(out, "  N=%d %s\n", r.n, text.c_str());

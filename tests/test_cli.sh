@@ -112,6 +112,7 @@ expect_error "bad --pad value" "pad" "$FVR" render phantom:gaussians:32 --pad 0.
 expect_error "non-numeric --pad" "pad" "$FVR" render phantom:gaussians:32 --pad abc -o out/a.png
 expect_error "bad --view" "view" "$FVR" render phantom:gaussians:32 --view 30 -o out/a.png
 expect_error "bad --axis" "axis" "$FVR" render phantom:gaussians:32 --axis w -o out/a.png
+expect_error "bad --spectrum-order" "spectrum order" "$FVR" render phantom:gaussians:32 --spectrum-order diagonal -o out/a.png
 expect_error "bad --map" "map" "$FVR" render phantom:gaussians:32 --map bogus -o out/a.png
 expect_error "unknown phantom" "phantom" "$FVR" render phantom:cube:16 -o out/a.png
 expect_error "unknown option" "bogus" "$FVR" render --bogus -o out/a.png

@@ -79,7 +79,7 @@ TEST(CudaFourier, MatchesCpuForEveryFilterPaddingAndCompensation) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 36, 34};
   const Vec3 spacing = {1, 1, 1};
-  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  Volume v = test::gaussian_volume(dims, spacing);
   std::printf("CPU vs GPU, rel L2 over 3 oblique views (pads 1, 1.5, 2; compensated / not):\n");
   for (const FilterSpec& f : filters_under_test()) {
     std::printf("  %-10s", filter_name(f).c_str());
@@ -129,11 +129,7 @@ TEST(CudaFourier, GeometryMatchesCpuAndAnalyticProjections) {
     EXPECT_LE(e, test::tol::kCudaVsCpu) << "detector " << c.det.width << "x" << c.det.height;
     opt.backend = Backend::cuda;
     auto r = make_renderer(v, opt);
-    Vec3 centre_phys{0, 0, 0};
-    if (c.centre) {
-      Vec3 def = default_centre_index(dims);
-      for (int i = 0; i < 3; ++i) centre_phys[i] = ((*c.centre)[i] - def[i]) * spacing[i];
-    }
+    const Vec3 centre_phys = test::centre_offset(dims, spacing, c.centre);
     for (const Mat3& view : oblique_views()) {
       Image img = r->render(view);
       Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
@@ -171,7 +167,7 @@ TEST(CudaFourier, BatchesEqualSingleViews) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 36, 30};
   const Vec3 spacing = {1, 1, 1};
-  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  Volume v = test::gaussian_volume(dims, spacing);
   RenderOptions opt;
   opt.backend = Backend::cuda;
   detail::FourierCudaTuning tuning;
@@ -212,7 +208,7 @@ TEST(CudaFourier, ForwardFftModesAgree) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 37, 33};
   const Vec3 spacing = {1, 1.1, 0.9};
-  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  Volume v = test::gaussian_volume(dims, spacing);
   // The default centre, and one near a corner: the data planes then wrap unevenly (runs of
   // unequal length in the padded grid).
   for (std::optional<Vec3> centre :
@@ -224,16 +220,11 @@ TEST(CudaFourier, ForwardFftModesAgree) {
     plain.prepare = detail::PrepareMode::plain_3d;
     detail::FourierCuda ref(v, opt, plain);
     const std::vector<float> expected = render_views(ref, oblique_views());
-    for (detail::PrepareMode mode :
-         {detail::PrepareMode::automatic, detail::PrepareMode::skip_zeros}) {
-      detail::FourierCudaTuning t;
-      t.prepare = mode;
-      detail::FourierCuda r(v, opt, t);
-      const double e = test::rel_l2(render_views(r, oblique_views()), expected);
-      std::printf("forward FFT mode %d vs plain 3D (%s): %.2e\n", static_cast<int>(mode),
-                  centre ? "off-centre" : "default centre", e);
-      EXPECT_LE(e, test::tol::kCudaPrepareModes) << (centre ? "off-centre" : "default centre");
-    }
+    detail::FourierCuda r(v, opt);  // the default: skip_zeros
+    const double e = test::rel_l2(render_views(r, oblique_views()), expected);
+    std::printf("zero-skipping forward FFT vs plain 3D (%s): %.2e\n",
+                centre ? "off-centre" : "default centre", e);
+    EXPECT_LE(e, test::tol::kCudaPrepareModes) << (centre ? "off-centre" : "default centre");
   }
 }
 
@@ -244,7 +235,7 @@ TEST(CudaFourier, BothSpectrumOrdersMatchTheCpu) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 36, 33};  // padded 80 x 72 x 66: py % 4 == 0, rows of 41 -> 42
   const Vec3 spacing = {1, 1.1, 0.9};
-  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  Volume v = test::gaussian_volume(dims, spacing);
   for (std::optional<Vec3> centre :
        {std::optional<Vec3>{}, std::optional<Vec3>{Vec3{1.5, 30.2, 20}}}) {
     for (const FilterSpec& f : filters_under_test()) {
@@ -402,7 +393,7 @@ TEST(CudaSanitizer, SmallCase) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {30, 29, 31};
   const Vec3 spacing = {1, 1, 1.1};
-  Volume v = sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+  Volume v = test::gaussian_volume(dims, spacing);
   RenderOptions opt;
   opt.backend = Backend::cuda;
   opt.filter = {FilterKind::kaiser_bessel, 6};

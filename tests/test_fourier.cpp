@@ -181,11 +181,7 @@ TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
     opt.detector = c.det;
     opt.centre = c.centre;
     auto r = make_renderer(v, opt);
-    Vec3 centre_phys{0, 0, 0};
-    if (c.centre) {
-      Vec3 def = default_centre_index(dims);
-      for (int i = 0; i < 3; ++i) centre_phys[i] = ((*c.centre)[i] - def[i]) * spacing[i];
-    }
+    const Vec3 centre_phys = test::centre_offset(dims, spacing, c.centre);
     for (const Mat3& view : oblique_views()) {
       Image img = r->render(view);
       ASSERT_EQ(img.width, r->detector().width);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "fvr/geometry.hpp"
+#include "fvr/phantom.hpp"
 #include "fvr/volume.hpp"
 
 namespace fvr::test {
@@ -26,6 +27,21 @@ inline Volume random_volume(Dims3 dims, Vec3 spacing, unsigned seed) {
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   for (float& x : v.data) x = u(rng);
   return v;
+}
+
+// The Gaussian phantom sampled on the grid.
+inline Volume gaussian_volume(const Dims3& dims, const Vec3& spacing) {
+  return sample_phantom(gaussian_phantom(dims, spacing), dims, spacing);
+}
+
+// The rotation centre as analytic_projection() takes it: the physical offset of `centre`
+// (voxel index) from the default centre; zero for none.
+inline Vec3 centre_offset(const Dims3& dims, const Vec3& spacing, const std::optional<Vec3>& centre) {
+  Vec3 out{0, 0, 0};
+  if (!centre) return out;
+  const Vec3 def = default_centre_index(dims);
+  for (int i = 0; i < 3; ++i) out[i] = ((*centre)[i] - def[i]) * spacing[i];
+  return out;
 }
 
 inline double rel_l2(const std::vector<float>& a, const std::vector<float>& b) {

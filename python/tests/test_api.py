@@ -276,6 +276,7 @@ def test_nan_volume_is_refused_and_unchanged():
 
 @pytest.mark.parametrize("kwargs,message", [
     ({"filter": "bogus"}, "unknown filter"),
+    ({"spectrum_order": "diagonal"}, "unknown spectrum order"),
     ({"filter": 3}, "filter must be a name"),
     ({"backend": "tpu"}, "unknown backend"),
     ({"method": "magic"}, "unknown method"),

@@ -35,14 +35,16 @@ struct CudaMemoryPlan {
 
 /// How the forward 3D FFT is done.
 enum class PrepareMode {
-  automatic,   ///< skip_zeros (measured faster at every size)
   skip_zeros,  ///< batched 2D r2c over (y, x) of the planes that hold data, then c2c along z
-               ///< of every column (both in chunks where memory is short)
+               ///< of every column (both in chunks where memory is short); the default,
+               ///< faster than plain_3d at every size measured (H100, 2026-12-13: 0.13 vs
+               ///< 0.20 ms at N = 128, 0.94 vs 1.50 at 256, 7.2 vs 12.5 at 512, 79 vs 156
+               ///< at 1024; bench/GPU_NOTES.md run 5)
   plain_3d,    ///< one cuFFT 3D real-to-complex plan over the whole padded volume
 };
 
 struct FourierCudaTuning {
-  PrepareMode prepare = PrepareMode::automatic;
+  PrepareMode prepare = PrepareMode::skip_zeros;
   int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
   int slice_block_x = 32;  ///< slice kernel blocks: this many threads along u, 256 in all
 };

@@ -172,17 +172,8 @@ FftShape view_shape(const Sizes& s, int views) {
   return f;
 }
 
-// Which forward FFT `automatic` means: the passes that skip the zero planes, faster than
-// cuFFT's own 3D plan at every size measured (H100, 2026-12-13, run 5 of bench/GPU_NOTES.md:
-// 0.13 vs 0.20 ms at N = 128, 0.94 vs 1.50 at 256, 7.2 vs 12.5 at 512, 79 vs 156 at 1024).
-PrepareMode resolve_mode(const Sizes&, PrepareMode m) {
-  return m == PrepareMode::automatic ? PrepareMode::skip_zeros : m;
-}
-
 const char* mode_name(PrepareMode m) {
   switch (m) {
-    case PrepareMode::automatic:
-      return "automatic";
     case PrepareMode::skip_zeros:
       return "skip_zeros";
     case PrepareMode::plain_3d:
@@ -214,7 +205,7 @@ std::vector<std::pair<int, int>> xy_pieces(const Run& r, int chunk) {
 
 PreparePlans make_prepare_plans(const Sizes& s, PrepareMode mode, bool make, std::size_t work_cap) {
   PreparePlans pp;
-  pp.mode = resolve_mode(s, mode);
+  pp.mode = mode;
   if (pp.mode == PrepareMode::plain_3d) {
     pp.full = std::make_unique<CufftPlan>();
     pp.work = fft_plan(pp.full->get(), full_shape(s), make);
