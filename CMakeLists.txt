@@ -19,6 +19,7 @@ set_property(CACHE FVR_WITH_CUDA PROPERTY STRINGS AUTO ON OFF)
 set(FVR_WITH_VIEWER "AUTO" CACHE STRING
     "Build the viewer, fvr view: AUTO (if GLFW, EGL, OpenGL, Dear ImGui, giflib are found), ON, OFF")
 set_property(CACHE FVR_WITH_VIEWER PROPERTY STRINGS AUTO ON OFF)
+option(FVR_BUILD_FUZZERS "libFuzzer targets (clang)" OFF)
 
 # ---- dependencies ----------------------------------------------------------------------------
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -49,6 +50,17 @@ else()
   set(FVR_HAVE_CUDA 0)
 endif()
 message(STATUS "fvr: CUDA backend ${FVR_HAVE_CUDA}")
+
+if(FVR_BUILD_FUZZERS)
+  # All fvr code, not just the drivers, so that libFuzzer sees its coverage and ASan/UBSan its
+  # bugs; UBSan findings abort instead of printing and going on. ITK's headers need a patch
+  # to compile with clang. See scripts/fuzz.sh.
+  add_compile_options($<$<COMPILE_LANGUAGE:C,CXX>:-fsanitize=address,undefined,fuzzer-no-link>
+                      $<$<COMPILE_LANGUAGE:C,CXX>:-fno-sanitize-recover=all>
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  include(fuzz/itk_clang.cmake)
+endif()
 
 configure_file(src/common/config.hpp.in ${CMAKE_BINARY_DIR}/generated/fvr_config.hpp @ONLY)
 
@@ -89,4 +101,7 @@ if(FVR_BUILD_BENCH)
 endif()
 if(NOT FVR_BUILD_PYTHON STREQUAL "OFF")
   add_subdirectory(python)     # the Python package fvr (pybind11)
+endif()
+if(FVR_BUILD_FUZZERS)
+  add_subdirectory(fuzz)       # libFuzzer targets
 endif()

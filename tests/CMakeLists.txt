@@ -22,6 +22,7 @@ include(io.cmake)       # formats: reading real volumes, round trips, errors
 include(phantom.cmake)  # analytic phantoms
 include(cli.cmake)      # the fvr command end to end
 include(viewer.cmake)   # fvr view: arcball, mapping shader, display path vs fvr render
+include(fuzz.cmake)     # fuzz regressions, mutation test of the fvr command
 if(FVR_HAVE_CUDA)
   include(cuda.cmake)    # CUDA backend against the CPU, analytic projections and itself
 endif()

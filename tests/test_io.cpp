@@ -613,7 +613,7 @@ TEST(ReadVolume, ErrorsNameTheFile) {
   write_bytes(tmp.file("bad.nrrd"), "this is not a nrrd file\n");
   EXPECT_ERROR(read_volume(tmp.file("bad.nrrd")), "bad.nrrd", "NRRD");
   write_bytes(tmp.file("bad.mha"), "nothing\n");
-  EXPECT_ERROR(read_volume(tmp.file("bad.mha")), "bad.mha", "MetaImage");
+  EXPECT_ERROR(read_volume(tmp.file("bad.mha")), "bad.mha", "Key = Value");
   write_bytes(tmp.file("bad.vti"), "<VTKFile type=\"PolyData\"></VTKFile>");
   EXPECT_ERROR(read_volume(tmp.file("bad.vti")), "bad.vti", "PolyData");
   EXPECT_ERROR(read_volume(""), "empty");
@@ -636,7 +636,7 @@ TEST(ReadVolume, RejectsMultiComponentNrrd) {
   write_bytes(tmp.file("rgb.nrrd"), nrrd_attached("type: uint8\ndimension: 4\nsizes: 3 2 2 2\n"
                                                   "kinds: RGB-color domain domain domain\n",
                                                   std::string(24, '\x10')));
-  EXPECT_ERROR(read_volume(tmp.file("rgb.nrrd")), "rgb.nrrd", "3 components");
+  EXPECT_ERROR(read_volume(tmp.file("rgb.nrrd")), "rgb.nrrd", "3 samples", "one scalar per voxel");
 }
 
 TEST(ReadVolume, RejectsNaNInFile) {
@@ -656,7 +656,13 @@ TEST(ReadVolume, MemoryIsCheckedFromTheHeader) {
   write_bytes(tmp.file("huge.nrrd"),
               nrrd_attached("type: uint8\ndimension: 3\nsizes: 4000 4000 4000\n", "x"));
   ScopedEnv limit("FVR_MEMORY_LIMIT", "1000000000");
-  EXPECT_ERROR(read_volume(tmp.file("huge.nrrd")), "huge.nrrd", "memory");
+  // fvr's header check finds the data short before anything is allocated...
+  EXPECT_ERROR(read_volume(tmp.file("huge.nrrd")), "huge.nrrd", "holds 1 bytes", "declares");
+  // ...and a whole file that needs more than there is fails on memory, still before ITK reads.
+  write_bytes(tmp.file("big.nrrd"), nrrd_attached("type: uint8\ndimension: 3\nsizes: 100 100 100\n",
+                                                  std::string(1000000, '\x01')));
+  ScopedEnv small("FVR_MEMORY_LIMIT", "4000000");
+  EXPECT_ERROR(read_volume(tmp.file("big.nrrd")), "big.nrrd", "memory");
 }
 
 TEST(ReadVolume, TwoDimensionalImageIsOneSlice) {

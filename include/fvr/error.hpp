@@ -1,16 +1,53 @@
 #pragma once
 /// \file error.hpp
-/// The one exception type fvr throws. Its message is a single line meant for the user.
+/// The exceptions fvr throws. Every message is a single line meant for the user.
 #include <stdexcept>
 #include <string>
 
 namespace fvr {
 
-/// Every failure inside fvr is reported as an fvr::Error whose what() is one line that says
-/// what is wrong (and, for CUDA/cuFFT failures, the call, file and line).
+/// Every failure inside fvr is reported as an fvr::Error (or one of the subclasses below) whose
+/// what() is one line that says what is wrong (and, for CUDA/cuFFT failures, the call, file and
+/// line). Catch fvr::Error to catch them all.
 class Error : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  /// Control characters (a newline in an echoed option value or file field) become spaces, so
+  /// that the message stays one line whatever text it quotes.
+  explicit Error(const std::string& what) : std::runtime_error(single_line(what)) {}
+  explicit Error(const char* what) : Error(std::string(what)) {}
+
+ private:
+  static std::string single_line(std::string s) {
+    for (char& c : s)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = ' ';
+    return s;
+  }
+};
+
+/// A file or folder could not be found, opened, read or written, is not a regular file, lies
+/// outside where it may be read from, or an output would overwrite an input.
+class FileError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// A file's content is malformed, truncated, inconsistent with its header, out of the
+/// documented bounds (sizes, spacing, direction) or of a kind fvr does not read.
+class FormatError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// An option or argument value is out of range or malformed.
+class ArgumentError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Not enough host or device memory: the message names what needed how much, and what is left.
+class MemoryError : public Error {
+ public:
+  using Error::Error;
 };
 
 }  // namespace fvr

@@ -12,6 +12,7 @@
 ///  - Pixel value: the line integral of the volume along that ray, in voxel value x length
 ///    (length in the unit of the spacing).
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fvr/types.hpp"
@@ -57,8 +58,14 @@ Mat3 grid_rotation_from_world(const Mat3& direction, const Mat3& r_world);
 std::vector<Mat3> turntable(int n_views, double elevation_deg = 0.0);
 
 /// Reads rotations from a text file: 9 numbers per view (row-major), whitespace or commas,
-/// '#' comments. Validates each.
+/// '#' comments. Validates each. Throws fvr::FileError if the file cannot be read (or is not a
+/// regular file) and whatever parse_rotations throws.
 std::vector<Mat3> read_rotations(const std::string& path);
+
+/// The text of a rotation file, `name` naming it in messages. Lines of at most 4096
+/// characters, numbers of at most 64, at most 1,000,000 rotations; throws fvr::FormatError with
+/// one line (the line number and what is wrong) on anything else.
+std::vector<Mat3> parse_rotations(std::string_view text, const std::string& name);
 
 /// The detector: W x H pixels of du x dv physical size. Zero fields mean "default".
 struct Detector {

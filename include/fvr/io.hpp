@@ -10,6 +10,7 @@
 /// Output files are written to a temporary name beside the target and renamed into place, so a
 /// failure never leaves a partial file.
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,34 @@ struct VolumeFileInfo {
   std::string format;          ///< e.g. "NRRD", "MetaImage", "NIfTI", "DICOM", "VTI", "raw"
   std::string component_type;  ///< e.g. "uint8", "int16", "float32"
   int components = 1;
+  /// Every file the read opens: the header first, then detached data files or the members of a
+  /// DICOM series, as absolute, symlink-free paths. Outputs are checked against these.
+  std::vector<std::string> files;
+};
+
+/// A volume's header: everything but the voxels, known before any voxel is read.
+struct VolumeHeader {
+  VolumeFileInfo info;
+  Dims3 dims{0, 0, 0};
+  Vec3 spacing{1.0, 1.0, 1.0};
+  Vec3 origin{0.0, 0.0, 0.0};
+  Mat3 direction = identity3();
+};
+
+/// How volumes are read. The defaults are the safe ones.
+struct ReadOptions {
+  /// Data files named by a header (NRRD "data file", MetaImage "ElementDataFile") must lie in
+  /// the header's folder or below it, unless this is set.
+  bool allow_external_data = false;
+  /// Run the ITK readers (NRRD, MetaImage, NIfTI, DICOM, TIFF, VTK legacy) in a child process,
+  /// so that a crash or a hang inside them becomes one error line instead of taking the caller
+  /// down. Off only for fuzzing and debugging in-process.
+  bool isolate = true;
+  /// Time budget of one read in seconds; 0: 30 s plus 1 s per 50 MB of input.
+  double timeout_s = 0.0;
+  /// Called with the header before any voxel is read (e.g. to check memory for the work that
+  /// follows); an exception thrown from it ends the read.
+  std::function<void(const VolumeHeader&)> on_header;
 };
 
 /// Layout of a headerless raw file.
@@ -38,10 +67,19 @@ struct RawLayout {
 /// Reads a volume by its extension (or a directory as a DICOM series). Checks the header's size
 /// against available memory before reading the voxels, rejects multi-component images and
 /// non-finite voxels, and throws fvr::Error with one line naming the file on any problem.
-Volume read_volume(const std::string& path, VolumeFileInfo* info = nullptr);
+Volume read_volume(const std::string& path, VolumeFileInfo* info = nullptr,
+                   const ReadOptions& options = {});
+
+/// Reads and validates only the header of a volume file or DICOM folder (no voxels), with the
+/// same checks as read_volume.
+VolumeHeader read_volume_header(const std::string& path, const ReadOptions& options = {});
 
 /// Reads a headerless raw file; the file size must equal header_bytes + voxels * type size.
 Volume read_raw(const std::string& path, const RawLayout& layout);
+
+/// Checks a raw layout against its file (voxel type, spacing bounds, file size) and returns the
+/// header it describes, without reading any voxel.
+VolumeHeader read_raw_header(const std::string& path, const RawLayout& layout);
 
 /// Writes a volume as float32 (NRRD, MetaImage, NIfTI or TIFF by extension; .raw writes only
 /// the voxels, little-endian).
@@ -65,6 +103,46 @@ void write_png_rgb8(const std::vector<unsigned char>& rgb, int width, int height
 /// Throws fvr::Error unless a file can be created at `path` (its folder exists and is
 /// writable, and the path is not a directory). Creates nothing. Call before long work.
 void check_writable(const std::string& path);
+
+/// The files a write to `path` creates: the file itself and, for the detached formats, its data
+/// file (.nhdr and .mhd write NAME.raw beside the header).
+std::vector<std::string> output_files(const std::string& path);
+
+/// Throws fvr::FileError if writing `path` would replace one of `inputs` (e.g. the files of
+/// VolumeFileInfo::files) or any file this process has read with read_volume(): fvr never
+/// overwrites its input, not even the detached data file of a header. Every writer makes this
+/// check itself before it moves a file into place; call it early to fail before long work.
+void check_output_not_input(const std::string& path, const std::vector<std::string>& inputs = {});
+
+/// Forgets the files read so far, so that writers may replace them again.
+void release_protected_inputs();
+
+/// Several output files written as one set: each is written into a hidden staging folder beside
+/// its target (same file system, so the final renames are atomic), and commit() moves them all
+/// into place while holding a lock on the folder, so that two processes writing the same set
+/// never leave a mixture. Nothing is moved until every file is written; destruction without
+/// commit() removes what was staged, and so does discard_pending_outputs().
+class OutputSet {
+ public:
+  explicit OutputSet(const std::vector<std::string>& targets);
+  ~OutputSet();
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+
+  /// Where to write target i (a path in the staging folder, with the target's file name).
+  std::string path(std::size_t i) const;
+  /// Checks the finished files against the inputs, then moves them into place.
+  void commit();
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Removes every staging folder of this process that is not committed yet. Safe to call from a
+/// thread that handles SIGINT/SIGTERM (it takes no lock that a writer holds for long); the
+/// process should exit right after.
+void discard_pending_outputs() noexcept;
 
 /// Lower-case extension of a path, with ".gz" kept as part of it (".nii.gz").
 std::string file_extension(const std::string& path);

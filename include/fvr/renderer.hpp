@@ -46,6 +46,14 @@ enum class SpectrumOrder {
 };
 SpectrumOrder parse_spectrum_order(const std::string& s);
 
+/// Bounds of RenderOptions that make_renderer() and plan_memory() enforce.
+inline constexpr int max_threads = 1024;         ///< CPU threads (0: all cores)
+inline constexpr double min_ray_step = 1e-3;     ///< ray sum step, in smallest spacings
+inline constexpr double max_ray_step = 4.0;
+/// Largest sum of |voxel| a volume may have: its spectrum (whose DC term is that sum, times
+/// the compensation) must stay well inside float32's range of 3.4e38.
+inline constexpr double max_volume_sum = 1e36;
+
 struct RenderOptions {
   Method method = Method::fourier;
   Backend backend = Backend::cpu;

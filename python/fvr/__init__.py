@@ -18,8 +18,13 @@ Conventions (exactly those of the C++ library, include/fvr/geometry.hpp):
 - Pixel values are line integrals in voxel value x length (length in the unit of the spacing).
 
 Errors: every problem fvr detects raises ``fvr.Error``, a subclass of ``ValueError``, with the
-same one-line message as the command line. Work in C++ (reading, preparing, rendering,
-writing) runs with the GIL released.
+same one-line message as the command line, or one of its subclasses: ``fvr.FileError`` (also an
+``OSError``: a file missing, unreadable, not a regular file, outside its folder, or an output
+that would overwrite an input), ``fvr.FormatError`` (a malformed, truncated or out-of-bounds
+file), ``fvr.ArgumentError`` (also a ``TypeError``: a wrong argument type, value, count or
+name, or an object that was never initialised) and ``fvr.OutOfMemoryError`` (also a
+``MemoryError``). No input, file or call order kills the interpreter. Work in C++ (reading,
+preparing, rendering, writing) runs with the GIL released.
 
 GPU: with ``backend="cuda"``, ``render(rotations, device="cuda")`` returns a ``DeviceArray``
 that PyTorch and CuPy take without a copy (``torch.from_dlpack``, ``cupy.from_dlpack``, or the
@@ -28,9 +33,7 @@ array in place. A volume or rotations given as CUDA arrays are first copied to t
 """
 from . import _fvr
 from ._fvr import *  # noqa: F401,F403  (the names of __all__)
-from ._fvr import Error, __version__  # noqa: F401
-
-Error.__module__ = "fvr"  # tracebacks say fvr.Error
+from ._fvr import ArgumentError, Error, __version__  # noqa: F401
 
 #: Every public name of the package (the stub fvr/_fvr.pyi declares each of them).
 __all__ = sorted(name for name in dir(_fvr) if not name.startswith("_"))
@@ -45,7 +48,13 @@ def _to_host(array):
         import cupy  # noqa: PLC0415 (only for CuPy input)
 
         return cupy.asnumpy(array)
-    raise Error(
+    raise ArgumentError(
         f"cannot copy a {type(array).__name__} from the GPU: pass a NumPy array, a PyTorch "
         "tensor or a CuPy array"
     )
+
+
+def _volume_from_state(*state):
+    """The inverse of Volume.__reduce__, for pickle and copy (a Python function: pickle finds
+    it by module and name, which it cannot do for a function of the compiled module)."""
+    return _fvr._volume_from_state(*state)

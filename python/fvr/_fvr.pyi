@@ -4,9 +4,13 @@ Kept in sync with the module by python/tests/test_api.py::test_stub_names_match_
 
 Conventions: arrays are NumPy order (a volume (nz, ny, nx), an image (H, W), a batch
 (B, H, W)); every vector (spacing, origin, centre, a rotation's rows and columns) is (x, y, z).
-Every failure fvr detects raises Error (a ValueError) with a one-line message.
+Every failure fvr detects raises Error (a ValueError) or one of its subclasses, with a
+one-line message; a wrong argument (type, value, count or name) is an ArgumentError, raised
+before any work. An object made without __init__ (Renderer.__new__(Renderer)) raises
+ArgumentError from every method instead of crashing.
 """
-from typing import Any, Optional, Sequence, Tuple, Union
+import os
+from typing import Any, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -20,9 +24,31 @@ has_io: bool
 _Vec3 = Union[Tuple[float, float, float], Sequence[float], npt.ArrayLike]
 _Rotations = npt.ArrayLike  # (3, 3) or (B, 3, 3) numbers; a CUDA tensor is copied to the host
 _Pixel = Union[float, Tuple[float, float], "Detector"]
+_Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]  # str, bytes or pathlib.Path
 
 class Error(ValueError):
-    """Every problem fvr detects: bad input, unreadable files, memory, CUDA failures."""
+    """Every problem fvr detects: bad input, unreadable files, memory, CUDA failures. Catch it
+    to catch them all; the subclasses below tell the kinds apart (a failure of none of those
+    kinds, e.g. a CUDA error or an unexpected one inside a library, is an Error itself)."""
+
+class FileError(Error, OSError):
+    """A file or folder is missing, unreadable, not a regular file, outside the folder it may
+    be read from (a header's data file), or an output would overwrite an input. Also an OSError
+    (errno and filename are None: the message names the file)."""
+
+class FormatError(Error):
+    """A file's content is malformed, truncated, inconsistent with its header or out of the
+    documented bounds (sizes, spacing, direction), or a kind fvr does not read."""
+
+class ArgumentError(Error, TypeError):
+    """An argument has the wrong type or value, or a call has the wrong count or names of
+    arguments, or uses an object that was never initialised. Also a TypeError, so that code
+    written for pybind11's TypeError on a wrong type still catches it; its semantics are those
+    of Error (a ValueError)."""
+
+class OutOfMemoryError(Error, MemoryError):
+    """Not enough host or device memory for what was asked; the message names what needed how
+    much. Also a MemoryError."""
 
 def build_info() -> str:
     """What was compiled in (FFTW, ITK, CUDA, ...) and what devices are present."""
@@ -73,14 +99,14 @@ def grid_rotation_from_world(direction: npt.ArrayLike, r_world: _Rotations) -> n
 def turntable(n_views: int, elevation: float = 0.0) -> npt.NDArray[np.float64]:
     """n_views rotations (n_views, 3, 3) evenly spaced in azimuth over 360 degrees."""
 
-def read_rotations(path: str) -> npt.NDArray[np.float64]:
+def read_rotations(path: _Path) -> npt.NDArray[np.float64]:
     """_Rotations from a text file, 9 numbers per view (row-major): (B, 3, 3)."""
 
 def validate_rotation(r: npt.ArrayLike, tol: float = 1e-6) -> None:
-    """Raises Error unless r is orthonormal with det +1 to within tol."""
+    """Raises ArgumentError unless r is orthonormal with det +1 to within tol."""
 
 def parse_filter(text: str) -> str:
-    """The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:6'); Error if unknown."""
+    """The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:6'); ArgumentError if unknown."""
 
 # ---- volumes ----------------------------------------------------------------------------------
 
@@ -119,14 +145,47 @@ class Volume:
     @property
     def component_type(self) -> str:
         """The voxel type in the file, e.g. 'int16' (the array is always float32)."""
+    @property
+    def files(self) -> Tuple[str, ...]:
+        """Every file the read opened: the header first, then detached data files or the members
+        of a DICOM series, as absolute paths without symbolic links; () for arrays and phantoms."""
 
-def read_volume(path: str) -> Volume:
+def read_volume(
+    path: _Path, *, allow_external_data: bool = False, timeout: Optional[float] = None
+) -> Volume:
     """Reads NRRD (.nrrd, .nhdr), MetaImage (.mha, .mhd), NIfTI (.nii, .nii.gz), a DICOM series
     (a folder), TIFF stacks, VTK legacy (.vtk), VTK XML (.vti), or 'phantom:NAME[:N]' (N^3 voxels,
-    default 128) exactly as the command line does. Every voxel type becomes float32."""
+    default 128) exactly as the command line does. Every voxel type becomes float32.
+
+    The file must be a regular file (or a DICOM folder); a header's data files must lie in its
+    folder or below unless allow_external_data is True. Readers that can crash or hang on a
+    malformed file run in a child process, within timeout seconds (None: 30 s plus 1 s per
+    50 MB of input). Raises FileError (missing, unreadable, outside the folder), FormatError
+    (malformed, truncated, out of bounds), OutOfMemoryError or ArgumentError."""
+
+class _VolumeHeader(TypedDict):
+    format: str
+    component_type: str
+    components: int
+    shape: Tuple[int, int, int]
+    spacing: Tuple[float, float, float]
+    origin: Tuple[float, float, float]
+    direction: npt.NDArray[np.float64]
+    files: Tuple[str, ...]
+
+def read_volume_header(
+    path: _Path, *, allow_external_data: bool = False, timeout: Optional[float] = None
+) -> _VolumeHeader:
+    """The header of what read_volume reads, checked as read_volume checks it, without reading
+    the voxels: format, component_type, components, shape (nz, ny, nx), spacing (x, y, z),
+    origin, direction (3, 3) and files (every file the read opens, header first)."""
+
+def release_protected_inputs() -> None:
+    """Forgets the files read so far: fvr's writers refuse to replace any file this process has
+    read (a volume, its detached data files), until this is called."""
 
 def read_raw(
-    path: str,
+    path: _Path,
     shape: Sequence[int],
     dtype: str = "float32",
     spacing: Optional[_Vec3] = None,
@@ -136,16 +195,16 @@ def read_raw(
     """Headerless raw voxels, x fastest; shape is (nz, ny, nx); dtype one of int8 uint8 int16
     uint16 int32 uint32 float32 float64."""
 
-def write_volume(path: str, volume: Union[Volume, npt.ArrayLike], spacing: Optional[_Vec3] = None) -> None:
+def write_volume(path: _Path, volume: Union[Volume, npt.ArrayLike], spacing: Optional[_Vec3] = None) -> None:
     """Writes float32 NRRD, MetaImage, NIfTI or TIFF by extension (.raw: the voxels only)."""
 
-def write_image(path: str, image: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
+def write_image(path: _Path, image: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
     """Writes an (H, W) image as float32 .nrrd/.nhdr/.mha/.mhd/.tif with its pixel size."""
 
-def write_stack(path: str, stack: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
+def write_stack(path: _Path, stack: npt.ArrayLike, pixel: _Pixel = 1.0) -> None:
     """Writes a (B, H, W) batch as one 3D float32 file (W x H x B)."""
 
-def write_png(path: str, values: npt.ArrayLike, bits: int = 8) -> None:
+def write_png(path: _Path, values: npt.ArrayLike, bits: int = 8) -> None:
     """Writes display values in [0, 1] (H, W) as an 8- or 16-bit grey PNG, row 0 at the top."""
 
 def map_intensity(
@@ -170,7 +229,8 @@ class Phantom:
     the volume's default rotation centre."""
 
     def value(self, point: _Vec3) -> float: ...
-    def line_integral(self, point: _Vec3, direction: _Vec3) -> float: ...
+    def line_integral(self, point: _Vec3, direction: _Vec3) -> float:
+        """The exact integral along {point + t direction}; direction must be a unit vector."""
     @property
     def gaussian_count(self) -> int: ...
     @property

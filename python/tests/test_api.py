@@ -1,6 +1,7 @@
 """The binding itself: stub in sync, rotations against formulas written here, array rules,
 bad input (one clear fvr.Error, no partial output, input unchanged)."""
 import ast
+import inspect
 import math
 import os
 import pathlib
@@ -16,8 +17,8 @@ from conftest import rel_l2
 
 STUB = pathlib.Path(fvr.__file__).with_name("_fvr.pyi")
 # Functions that only raise fvr.Error in a build without file formats (fvr.has_io False).
-IO_NAMES = {"read_volume", "read_raw", "write_volume", "write_image", "write_stack", "write_png",
-            "map_intensity"}
+IO_NAMES = {"read_volume", "read_volume_header", "release_protected_inputs", "read_raw",
+            "write_volume", "write_image", "write_stack", "write_png", "map_intensity"}
 
 
 def stub_tree():
@@ -55,23 +56,28 @@ def test_stub_members_and_parameters_match():
             assert public(declared) == public(dir(cls)), node.name
             assert all(hasattr(cls, n) for n in declared), node.name
             for fn in node.body:
-                if isinstance(fn, ast.FunctionDef) and fn.name in ("__init__", "render"):
-                    check_parameters(getattr(cls, fn.name), fn, skip_self=True)
-        elif isinstance(node, ast.FunctionDef) and (fvr.has_io or node.name not in IO_NAMES):
-            check_parameters(getattr(fvr, node.name), node, skip_self=False)
+                member = getattr(cls, fn.name, None) if isinstance(fn, ast.FunctionDef) else None
+                if member is not None and not isinstance(member, property):
+                    check_parameters(member, fn)
+        elif isinstance(node, ast.FunctionDef) and not node.name.startswith("_") and (
+                fvr.has_io or node.name not in IO_NAMES):
+            check_parameters(getattr(fvr, node.name), node)
+    # Called on the class, the signature is __init__'s without self, as for Python classes.
+    assert list(inspect.signature(fvr.Renderer).parameters)[:2] == ["volume", "spacing"]
 
 
-def check_parameters(func, stub_fn, skip_self):
-    """The parameter names in the stub are the module's, in order (from pybind11's signature)."""
-    signature = func.__doc__.splitlines()[0] if func.__doc__ else ""
-    if stub_fn.name == "__init__":
-        signature = next(l for l in func.__doc__.splitlines() if l.startswith("__init__("))
-    names = re.findall(r"[(,]\s*(\w+)\s*:", signature)
-    declared = [a.arg for a in stub_fn.args.args + stub_fn.args.kwonlyargs]
-    if skip_self:
-        declared = declared[1:]
-        names = names[1:]
-    assert names == declared, (stub_fn.name, names, declared)
+def check_parameters(func, stub_fn):
+    """The stub's parameters are the module's: names, order, keyword-only and defaults (the
+    module's from the text signature its docstrings start with, what inspect reads)."""
+    got = [(p.name, p.kind == p.KEYWORD_ONLY, p.default)
+           for p in inspect.signature(func).parameters.values()]
+    args = stub_fn.args
+    defaults = [None] * (len(args.args) - len(args.defaults)) + list(args.defaults)
+    declared = [(a.arg, False, d) for a, d in zip(args.args, defaults)]
+    declared += [(a.arg, True, d) for a, d in zip(args.kwonlyargs, args.kw_defaults)]
+    declared = [(n, kw, inspect.Parameter.empty if d is None else ast.literal_eval(d))
+                for n, kw, d in declared]
+    assert got == declared, (stub_fn.name, got, declared)
 
 
 def test_version_and_info():

@@ -14,6 +14,12 @@
 namespace fvr::cli {
 
 namespace {
+// A number as %g: "1e-12", not std::to_string's "0.000000".
+std::string g6(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 std::string trim(const std::string& s) {
   const char* ws = " \t\r\n";
@@ -172,21 +178,31 @@ void add_input_options(CLI::App& app, InputArgs& args, const std::string& input_
       ->type_name("BYTES")
       ->needs(args.raw_dims_option)
       ->group("Raw input");
+  app.add_flag("--allow-external-data", args.allow_external_data,
+               "let a header name data files outside its own folder (refused by default)")
+      ->group("Input");
+  app.add_option("--read-timeout", args.read_timeout,
+                 "seconds a read may take before it is stopped (default 30 + 1 per 50 MB)")
+      ->type_name("S")
+      ->group("Input");
 }
 
 bool is_phantom_input(const InputArgs& args) {
   return args.raw_dims.empty() && args.input.rfind("phantom:", 0) == 0;
 }
 
-LoadedInput load_input(const InputArgs& args, const RenderOptions* opt) {
-  if (args.input.empty()) throw Error("no input given");
+LoadedInput load_input(const InputArgs& args, const RenderOptions* opt,
+                       const std::function<void(const VolumeHeader&)>& on_header) {
+  if (args.input.empty()) throw ArgumentError("no input given");
+  if (!std::isfinite(args.read_timeout) || args.read_timeout < 0 || args.read_timeout > 1e6)
+    throw ArgumentError("--read-timeout: must be 0 (automatic) to 1e6 seconds");
   LoadedInput in;
   in.name = args.input;
   if (!args.raw_dims.empty()) {
     RawLayout layout;
     std::vector<std::int64_t> d = parse_integers(args.raw_dims, "--raw-dims", 3, 3, true);
     if (d[0] <= 0 || d[1] <= 0 || d[2] <= 0)
-      throw Error("--raw-dims: dimensions must be positive, got " + args.raw_dims);
+      throw ArgumentError("--raw-dims: dimensions must be positive, got " + args.raw_dims);
     layout.dims = {d[0], d[1], d[2]};
     layout.voxel_type = args.raw_type;
     if (!args.raw_spacing.empty()) {
@@ -195,10 +211,12 @@ LoadedInput load_input(const InputArgs& args, const RenderOptions* opt) {
     }
     layout.big_endian = args.raw_endian == "big";
     layout.header_bytes = args.raw_header;
+    const VolumeHeader h = read_raw_header(args.input, layout);  // checks it all, reads nothing
     require_fits(layout.dims, layout.spacing, opt, args.input);
-    in.volume = read_raw(args.input, layout);
-    in.info.format = "raw";
-    in.info.component_type = args.raw_type;
+    in.info = h.info;
+    if (on_header) on_header(h);
+    in.volume = in_stage("reading " + args.input + " (" + dims_text(layout.dims) + ")",
+                         [&] { return read_raw(args.input, layout); });
     in.path = args.input;
     return in;
   }
@@ -207,13 +225,26 @@ LoadedInput load_input(const InputArgs& args, const RenderOptions* opt) {
     const Vec3 spacing{1.0, 1.0, 1.0};
     Phantom ph = make_phantom(p->name, dims, spacing);  // validates the name first
     require_fits(dims, spacing, opt, args.input);
-    in.volume = sample_phantom(ph, dims, spacing);
-    in.phantom = std::move(ph);
     in.info.format = "analytic phantom";
     in.info.component_type = "float32";
+    if (on_header) {
+      VolumeHeader h;
+      h.info = in.info;
+      h.dims = dims;
+      h.spacing = spacing;
+      on_header(h);
+    }
+    in.volume = in_stage("making " + args.input + " (" + dims_text(dims) + ")",
+                         [&] { return sample_phantom(ph, dims, spacing); });
+    in.phantom = std::move(ph);
     return in;
   }
-  in.volume = read_volume(args.input, &in.info);
+  ReadOptions ro;
+  ro.allow_external_data = args.allow_external_data;
+  ro.timeout_s = args.read_timeout;
+  ro.on_header = on_header;
+  in.volume =
+      in_stage("reading " + args.input, [&] { return read_volume(args.input, &in.info, ro); });
   in.path = args.input;
   return in;
 }
@@ -301,24 +332,17 @@ RenderOptions make_render_options(const RendererArgs& a) {
     std::vector<double> c = parse_numbers(a.centre, "--centre", 3, 3);
     o.centre = Vec3{c[0], c[1], c[2]};
   }
-  if (!std::isfinite(a.step) || !(a.step > 0) || a.step > 4)
-    throw Error("--step: the ray step must be in (0, 4] voxels, got " + fixed(a.step, 3));
+  if (!std::isfinite(a.step) || !(a.step >= min_ray_step) || a.step > 4)
+    throw ArgumentError("--step: the ray step must be in [0.001, 4] voxels, got " + g6(a.step));
   o.ray_step = a.step;
-  if (a.threads < 0) throw Error("--threads: must be 0 (all cores) or positive");
+  if (a.threads < 0 || a.threads > max_threads)
+    throw ArgumentError("--threads: must be 0 (all cores) to " + std::to_string(max_threads) +
+                        ", got " + std::to_string(a.threads));
   o.threads = a.threads;
   return o;
 }
 
 // ---- small helpers ---------------------------------------------------------------------------
-
-void check_output_path(const std::string& output, const std::optional<std::string>& input_path) {
-  check_writable(output);
-  if (input_path) {
-    std::error_code ec;
-    if (std::filesystem::equivalent(output, *input_path, ec))
-      throw Error("output '" + output + "' is the input file; fvr does not overwrite its input");
-  }
-}
 
 std::size_t float_bytes(std::size_t n) {
   return n > std::numeric_limits<std::size_t>::max() / sizeof(float)

@@ -5,10 +5,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "fvr/error.hpp"
 #include "fvr/io.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr/renderer.hpp"
@@ -52,6 +54,8 @@ struct InputArgs {
   std::string input;
   std::string raw_dims, raw_type = "float32", raw_spacing, raw_endian = "little";
   std::size_t raw_header = 0;
+  bool allow_external_data = false;
+  double read_timeout = 0.0;
   CLI::Option* raw_dims_option = nullptr;
 };
 
@@ -71,8 +75,21 @@ bool is_phantom_input(const InputArgs& args);
 
 /// Loads the input. When `opt` is given, a phantom or raw volume (whose size is known before
 /// reading) is first checked to fit in memory together with the renderer's plan, so that a
-/// volume too big fails before anything is allocated.
-LoadedInput load_input(const InputArgs& args, const RenderOptions* opt);
+/// volume too big fails before anything is allocated. `on_header`, when given, sees the header
+/// of every kind of input (file, raw, phantom) before any voxel is read or made.
+LoadedInput load_input(const InputArgs& args, const RenderOptions* opt,
+                       const std::function<void(const VolumeHeader&)>& on_header = {});
+
+/// Runs `f`; an allocation failure inside it becomes a MemoryError naming `stage` (which says
+/// what was being done, to which file, of what size).
+template <typename F>
+auto in_stage(const std::string& stage, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::bad_alloc&) {
+    throw MemoryError("out of memory while " + stage);
+  }
+}
 
 // ---- renderer options ------------------------------------------------------------------------
 
@@ -94,9 +111,6 @@ void add_renderer_options(CLI::App& app, RendererArgs& args);
 RenderOptions make_render_options(const RendererArgs& args);
 
 // ---- small helpers ---------------------------------------------------------------------------
-
-/// Throws unless `output` can be written and is not the input file itself.
-void check_output_path(const std::string& output, const std::optional<std::string>& input_path);
 
 /// Bytes of n float32 values, saturating instead of overflowing.
 std::size_t float_bytes(std::size_t n);

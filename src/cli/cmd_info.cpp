@@ -60,14 +60,24 @@ void print_volume(std::ostream& os, const LoadedInput& in, const RenderOptions& 
   vr << "min " << lo << ", max " << hi << ", mean "
      << (v.data.empty() ? 0.0 : sum / static_cast<double>(v.data.size()));
   print_row(os, "values", vr.str());
+  if (in.info.files.size() > 1)
+    print_row(os, "files", std::to_string(in.info.files.size()) + " (header and data)");
 
-  const Detector d = resolve_detector(opt.detector, v);
+  // A volume that cannot be rendered with these options is still described.
+  Detector d;
+  MemoryPlan m;
+  try {
+    d = resolve_detector(opt.detector, v);
+    m = plan_memory(v.dims, v.spacing, opt);
+  } catch (const ArgumentError& e) {
+    print_row(os, "renderable", std::string("no, with these options: ") + e.what());
+    return;
+  }
   std::ostringstream ds;
   ds.precision(6);
   ds << d.width << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
   print_row(os, "detector", ds.str());
 
-  const MemoryPlan m = plan_memory(v.dims, v.spacing, opt);
   os << "memory (" << method_name(opt.method) << "/" << backend_name(opt.backend);
   if (opt.method == Method::fourier) os << ", " << filter_name(opt.filter) << ", pad " << opt.pad;
   os << (opt.backend == Backend::cuda ? ", device memory" : "") << "):\n";

@@ -48,8 +48,32 @@ struct RenderArgs {
               *map_opt = nullptr, *invert_opt = nullptr, *bits_opt = nullptr;
 };
 
+// Views per run: far more than any stack a reader opens; a typo of a few zeros is refused at
+// once instead of running for hours.
+constexpr std::size_t kMaxViews = 10'000'000;
+
+// The number of views, known before any of them is made (a rotation file is parsed for it).
+std::size_t count_views(const RenderArgs& a, std::vector<Mat3>& from_file) {
+  std::size_t n = a.views.size() + a.eulers.size() + a.axes.size();
+  if (a.turntable_opt->count()) {
+    if (a.turntable <= 0)
+      throw ArgumentError("--turntable: needs at least one view, got " +
+                          std::to_string(a.turntable));
+    n += static_cast<std::size_t>(a.turntable);
+  }
+  if (a.rotations_opt->count()) {
+    from_file = read_rotations(a.rotations);
+    n += from_file.size();
+  }
+  n = std::max<std::size_t>(n, 1);
+  if (n > kMaxViews)
+    throw ArgumentError(std::to_string(n) + " views: at most " + std::to_string(kMaxViews) +
+                        " per run of fvr render; split the job");
+  return n;
+}
+
 // The views in the order they were given on the command line.
-std::vector<Mat3> collect_views(const RenderArgs& a) {
+std::vector<Mat3> collect_views(const RenderArgs& a, const std::vector<Mat3>& from_file) {
   std::vector<Mat3> out;
   std::size_t iv = 0, ie = 0, ia = 0;
   for (const CLI::Option* o : a.app->parse_order()) {
@@ -62,9 +86,10 @@ std::vector<Mat3> collect_views(const RenderArgs& a) {
     } else if (o == a.axis_opt && ia < a.axes.size()) {
       out.push_back(rotation_for_axis(a.axes[ia++]));
     } else if (o == a.turntable_opt) {
-      for (const Mat3& r : turntable(a.turntable, a.elevation)) out.push_back(r);
+      const std::vector<Mat3> t = turntable(a.turntable, a.elevation);
+      out.insert(out.end(), t.begin(), t.end());
     } else if (o == a.rotations_opt) {
-      for (const Mat3& r : read_rotations(a.rotations)) out.push_back(r);
+      for (const Mat3& r : from_file) out.push_back(r);
     }
   }
   if (out.empty()) out.push_back(rotation_from_azimuth_elevation(30.0, 20.0));
@@ -170,28 +195,56 @@ int run_render(RenderArgs& a) {
     throw Error("--map, --exp, --invert and --bits apply to PNG output only; '" + a.output +
                 "' gets the float32 line integrals");
 
-  std::vector<Mat3> views = collect_views(a);
+  // The list of views is memory too: a turntable of 2e8 views is refused before it is made.
+  std::vector<Mat3> from_file;
+  const std::size_t n_views = count_views(a, from_file);
+  // (a turntable's own list, then the list of all views)
+  detail::require_host_memory(2 * n_views * sizeof(Mat3),
+                              "the list of " + std::to_string(n_views) + " views");
+  std::vector<Mat3> views = collect_views(a, from_file);
   const std::vector<std::string> names =
       png ? png_names(a.output, views.size()) : std::vector<std::string>{a.output};
-  std::optional<std::string> input_path;
-  if (!is_phantom_input(a.input)) input_path = a.input.input;
-  for (const std::string& n : names) check_output_path(n, input_path);
+  for (const std::string& n : names) check_writable(n);
 
-  LoadedInput in = load_input(a.input, &opt);
+  // Once the header is known, before any voxel is read: no output may replace a file of the
+  // input, and the volume, the renderer and every image must fit in memory together.
+  const auto on_header = [&](const VolumeHeader& h) {
+    for (const std::string& n : names) check_output_not_input(n, h.info.files);
+    Volume shape;
+    shape.dims = h.dims;
+    shape.spacing = h.spacing;
+    const Detector det = resolve_detector(opt.detector, shape);
+    const std::size_t per_view = static_cast<std::size_t>(det.width) * det.height;
+    const std::size_t images = float_bytes(per_view * views.size());
+    // PNG: one view's copy and its mapped values; a stack file: the writer's view of them.
+    const std::size_t writing = png ? 3 * float_bytes(per_view) : 0;
+    std::size_t need = float_bytes(shape.voxel_count());
+    if (opt.backend == Backend::cpu) need += plan_memory(h.dims, h.spacing, opt).total_bytes;
+    need += images + writing;
+    detail::require_host_memory(need, "rendering " + std::to_string(views.size()) + " view(s) of " +
+                                          std::to_string(det.width) + " x " +
+                                          std::to_string(det.height) + " pixels of " +
+                                          a.input.input + " (" + dims_text(h.dims) + ")");
+  };
+  LoadedInput in = load_input(a.input, &opt, on_header);
   if (a.world)
     for (Mat3& r : views) r = grid_rotation_from_world(in.volume.direction, r);
 
   auto t_prep = Clock::now();
-  std::unique_ptr<Renderer> renderer = make_renderer(in.volume, opt);
+  std::unique_ptr<Renderer> renderer =
+      in_stage("preparing the renderer for " + in.name + " (" + dims_text(in.volume.dims) + ")",
+               [&] { return make_renderer(in.volume, opt); });
   const double prep_ms = ms_since(t_prep);
   const Dims3 in_dims = in.volume.dims;
   in.volume = Volume{};  // the renderer holds what it needs; give the memory back
 
   const Detector det = renderer->detector();
   const std::size_t per_view = static_cast<std::size_t>(det.width) * det.height;
-  detail::require_host_memory(float_bytes(per_view * views.size()),
-                              "the " + std::to_string(views.size()) + " rendered image(s)");
-  std::vector<float> pixels(per_view * views.size());
+  const std::string images_text = std::to_string(views.size()) + " image(s) of " +
+                                  std::to_string(det.width) + " x " + std::to_string(det.height);
+  detail::require_host_memory(float_bytes(per_view * views.size()), "the " + images_text);
+  std::vector<float> pixels = in_stage("allocating the " + images_text,
+                                       [&] { return std::vector<float>(per_view * views.size()); });
 
   // Chunks of whole rounds of threads keep render_batch's parallel throughput while the bar
   // moves; without a bar everything goes in one batch.
@@ -205,7 +258,7 @@ int run_render(RenderArgs& a) {
     chunk = std::min(views.size(), base * rounds);
   }
   auto t_render = Clock::now();
-  {
+  in_stage("rendering the " + images_text, [&] {
     Progress bar(show, views.size(), "views");
     for (std::size_t i = 0; i < views.size(); i += chunk) {
       const std::size_t n = std::min(chunk, views.size() - i);
@@ -213,26 +266,36 @@ int run_render(RenderArgs& a) {
                              std::span<float>(pixels).subspan(i * per_view, n * per_view));
       bar.update(i + n);
     }
-  }
+  });
   const double render_ms = ms_since(t_render);
+  // No image with Inf or NaN is written as if it were a result.
+  for (std::size_t i = 0; i < pixels.size(); ++i)
+    if (!std::isfinite(pixels[i]))
+      throw Error("view " + std::to_string(i / per_view) +
+                  " has non-finite pixels (the volume's values overflow float32); nothing written");
 
   auto t_write = Clock::now();
-  if (png) {
-    const IntensityMap m = views.size() > 1 ? joint_map(pixels, map) : map;
-    std::vector<float> one(per_view);
-    for (std::size_t v = 0; v < views.size(); ++v) {
-      std::copy_n(pixels.begin() + static_cast<std::ptrdiff_t>(v * per_view), per_view,
-                  one.begin());
-      write_png(map_intensity(one, m), det.width, det.height, names[v], a.bits);
+  in_stage("writing " + a.output, [&] {
+    if (png) {
+      // The whole series is staged and moved into place as one set.
+      const IntensityMap m = views.size() > 1 ? joint_map(pixels, map) : map;
+      OutputSet set(names);
+      std::vector<float> one(per_view);
+      for (std::size_t v = 0; v < views.size(); ++v) {
+        std::copy_n(pixels.begin() + static_cast<std::ptrdiff_t>(v * per_view), per_view,
+                    one.begin());
+        write_png(map_intensity(one, m), det.width, det.height, set.path(v), a.bits);
+      }
+      set.commit();
+    } else if (views.size() == 1) {
+      Image img{det.width, det.height, det.du, det.dv, std::move(pixels)};
+      write_image(img, a.output);
+    } else {
+      ImageStack s{det.width, det.height, static_cast<int>(views.size()),
+                   det.du,    det.dv,     std::move(pixels)};
+      write_stack(s, a.output);
     }
-  } else if (views.size() == 1) {
-    Image img{det.width, det.height, det.du, det.dv, std::move(pixels)};
-    write_image(img, a.output);
-  } else {
-    ImageStack s{det.width, det.height, static_cast<int>(views.size()),
-                 det.du,    det.dv,     std::move(pixels)};
-    write_stack(s, a.output);
-  }
+  });
   const double write_ms = ms_since(t_write);
 
   if (!a.quiet) {

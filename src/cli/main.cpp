@@ -1,13 +1,18 @@
 // The `fvr` command: subcommands render, phantom, info, bench and view. Every failure is one line
 // on stderr, "fvr: error: ...", and a non-zero exit (1 for errors, 2 for usage errors).
+#include <pthread.h>
+
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <new>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli/cli_common.hpp"
 #include "fvr/error.hpp"
+#include "fvr/io.hpp"
 #include "fvr_config.hpp"
 
 namespace fvr::cli {
@@ -100,13 +105,39 @@ int run(int argc, char** argv) {
 
 }  // namespace fvr::cli
 
+namespace {
+
+// SIGINT, SIGTERM and SIGHUP are blocked in every thread and taken by one thread with sigwait:
+// it removes the staging folders of unfinished outputs (normal code, no async-signal limits),
+// then ends the process with the signal's default action, as the shell expects.
+void handle_termination_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&set, sig);
+  if (pthread_sigmask(SIG_BLOCK, &set, nullptr) != 0) return;
+  std::thread([set] {
+    int sig = 0;
+    if (sigwait(&set, &sig) != 0) return;
+    fvr::discard_pending_outputs();
+    std::signal(sig, SIG_DFL);
+    sigset_t one;
+    sigemptyset(&one);
+    sigaddset(&one, sig);
+    pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
+    std::raise(sig);
+  }).detach();
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  handle_termination_signals();  // first, so that every later thread inherits the mask
   try {
     return fvr::cli::run(argc, argv);
   } catch (const fvr::Error& e) {
     fvr::cli::report(e.what());
   } catch (const std::bad_alloc&) {
-    fvr::cli::report("out of memory");
+    fvr::cli::report("out of memory (no stage named it: please report this)");
   } catch (const std::exception& e) {
     fvr::cli::report(e.what());
   }

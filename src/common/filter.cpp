@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <optional>
 #include <sstream>
 
 #include "fvr/error.hpp"
@@ -22,39 +24,71 @@ double default_width(FilterKind k) {
 bool has_width(FilterKind k) {
   return k == FilterKind::hamming_sinc || k == FilterKind::kaiser_bessel;
 }
-double parse_number(const std::string& s, const std::string& all) {
-  try {
-    std::size_t used = 0;
-    double v = std::stod(s, &used);
-    if (used == s.size() && std::isfinite(v)) return v;
-  } catch (const std::exception&) {
-  }
-  throw Error("bad filter '" + all + "': '" + s + "' is not a number");
+// Option text for a message: at most 60 printable characters, quoted.
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < 60; ++i)
+    out += (s[i] >= 0x20 && s[i] < 0x7f) ? s[i] : '?';
+  return out + (s.size() > 60 ? "...'" : "'");
+}
+
+// A plain decimal number (no blanks, hex, inf or nan; at most 32 characters), else nullopt.
+std::optional<double> decimal(const std::string& s) {
+  if (s.empty() || s.size() > 32 || s.find_first_not_of("0123456789+-.eE") != std::string::npos)
+    return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
 }
 }  // namespace
 
 FilterSpec parse_filter(const std::string& text) {
+  const char* usage = "expected nearest, trilinear, sinc[:WIDTH], cubic or kb[:WIDTH[:BETA]]";
   std::string t = text;
   std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::vector<std::string> parts;
-  std::stringstream ss(t);
-  for (std::string p; std::getline(ss, p, ':');) parts.push_back(p);
-  if (parts.empty()) throw Error("empty filter name");
+  // Split by hand: getline would drop a trailing empty field ("kb:6:").
+  std::vector<std::string> parts(1);
+  for (char c : t) {
+    if (c == ':')
+      parts.emplace_back();
+    else
+      parts.back() += c;
+  }
+  if (t.empty()) throw ArgumentError(std::string("empty filter name: ") + usage);
   FilterSpec f;
   const std::string& n = parts[0];
-  if (n == "nearest" || n == "point") f.kind = FilterKind::nearest;
-  else if (n == "trilinear" || n == "linear") f.kind = FilterKind::trilinear;
-  else if (n == "sinc" || n == "hamming" || n == "hamming-sinc") f.kind = FilterKind::hamming_sinc;
-  else if (n == "cubic" || n == "bspline") f.kind = FilterKind::cubic;
-  else if (n == "kb" || n == "kaiser-bessel" || n == "kaiser") f.kind = FilterKind::kaiser_bessel;
+  if (n == "nearest" || n == "point")
+    f.kind = FilterKind::nearest;
+  else if (n == "trilinear" || n == "linear")
+    f.kind = FilterKind::trilinear;
+  else if (n == "sinc" || n == "hamming" || n == "hamming-sinc")
+    f.kind = FilterKind::hamming_sinc;
+  else if (n == "cubic" || n == "bspline")
+    f.kind = FilterKind::cubic;
+  else if (n == "kb" || n == "kaiser-bessel" || n == "kaiser")
+    f.kind = FilterKind::kaiser_bessel;
   else
-    throw Error("unknown filter '" + text +
-                "': expected nearest, trilinear, sinc[:width], cubic or kb[:width[:beta]]");
-  std::size_t max_parts = f.kind == FilterKind::kaiser_bessel ? 3 : has_width(f.kind) ? 2 : 1;
-  if (parts.size() > max_parts) throw Error("filter '" + text + "' takes fewer parameters");
-  if (parts.size() > 1) f.width = parse_number(parts[1], text);
-  if (parts.size() > 2) f.beta = parse_number(parts[2], text);
-  resolve_filter(f, 2.0);  // reject bad widths now
+    throw ArgumentError("unknown filter " + quoted(text) + ": " + usage);
+  const std::string bad = "bad filter " + quoted(text) + ": ";
+  const std::size_t max_parts = f.kind == FilterKind::kaiser_bessel ? 3 : has_width(f.kind) ? 2 : 1;
+  if (parts.size() > max_parts)
+    throw ArgumentError(bad + (max_parts == 1   ? n + " takes no parameters"
+                               : max_parts == 2 ? n + " takes one parameter, WIDTH from 2 to 16"
+                                                : n + " takes WIDTH (2 to 16) and BETA (0 to 80]"));
+  if (parts.size() > 1) {
+    const auto w = decimal(parts[1]);
+    if (!w || !(*w >= 2 && *w <= 16))
+      throw ArgumentError(bad + "the width must be a number from 2 to 16, got " + quoted(parts[1]));
+    f.width = *w;
+  }
+  if (parts.size() > 2) {
+    const auto b = decimal(parts[2]);
+    if (!b || !(*b > 0 && *b <= 80))
+      throw ArgumentError(bad + "beta must be a number in (0, 80], got " + quoted(parts[2]));
+    f.beta = *b;
+  }
+  resolve_filter(f, 2.0);  // the derived parameters too
   return f;
 }
 

@@ -1,6 +1,7 @@
 #include "common/fourier_plan.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "fvr/error.hpp"
@@ -32,13 +33,19 @@ std::size_t FourierPlan::spectrum_elements() const {
 }
 
 namespace {
+// A number as %g: "1e-12", not std::to_string's "0.000000".
+std::string g6(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 // Padded sizes above this would not index in 32-bit ints inside the kernels.
 constexpr std::int64_t kMaxPadded = 1 << 14;
 }  // namespace
 
 FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
   if (!(opt.pad >= 1.0) || !std::isfinite(opt.pad) || opt.pad > 8.0)
-    throw Error("padding factor must be between 1 and 8, got " + std::to_string(opt.pad));
+    throw Error("padding factor must be between 1 and 8, got " + g6(opt.pad));
   FourierPlan plan;
   plan.dims = dims;
   plan.spacing = spacing;
@@ -47,9 +54,20 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
 
   Vec3 centre = opt.centre ? *opt.centre : default_centre_index(dims);
   for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(centre[a])) throw Error("rotation centre must be finite");
-    std::int64_t p = good_fft_size(static_cast<std::int64_t>(std::ceil(opt.pad * dims[a] - 1e-9)));
-    if (p > kMaxPadded) throw Error("padded size " + std::to_string(p) + " is too large");
+    if (!std::isfinite(centre[a]) || std::fabs(centre[a]) > 1e9)
+      throw ArgumentError("rotation centre must be finite and within 1e9 voxels of the volume");
+    if (dims[a] <= 0 || dims[a] > kMaxPadded)
+      throw ArgumentError("volume dimension " + std::to_string(dims[a]) + " along " + "xyz"[a] +
+                          " is out of range (1 to " + std::to_string(kMaxPadded) + ")");
+    if (!(std::isfinite(spacing[a]) && spacing[a] > 0))
+      throw ArgumentError("voxel spacing must be positive and finite");
+    const double want = std::ceil(opt.pad * static_cast<double>(dims[a]) - 1e-9);
+    if (!(want <= static_cast<double>(kMaxPadded)))
+      throw ArgumentError("padded size " + std::to_string(static_cast<long long>(want)) +
+                          " along " + "xyz"[a] + " is too large (at most " +
+                          std::to_string(kMaxPadded) + ")");
+    std::int64_t p = good_fft_size(static_cast<std::int64_t>(want));
+    if (p > kMaxPadded) throw ArgumentError("padded size " + std::to_string(p) + " is too large");
     plan.padded[a] = p;
     plan.origin[a] = static_cast<std::int64_t>(std::floor(centre[a]));
     plan.centre_frac_phys[a] = (centre[a] - std::floor(centre[a])) * spacing[a];
@@ -89,6 +107,13 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
   r_max = std::sqrt(r_max);
   auto period = [&](int pixels, double size) {
     double need = opt.full_period ? extent / size : 0.5 * pixels + r_max / size + 4.0;
+    // Bounded before the search: a pixel of 1e-12 would otherwise search for minutes.
+    if (!(need <= static_cast<double>(kMaxPadded)))
+      throw ArgumentError("the detector's pixels (" + g6(size) +
+                          ") are too small for this volume: the inverse FFT would need " +
+                          (std::isfinite(need) ? std::to_string(static_cast<long long>(need))
+                                               : std::string("an unbounded number of")) +
+                          " samples per side (at most " + std::to_string(kMaxPadded) + ")");
     std::int64_t n = static_cast<std::int64_t>(std::ceil(need - 1e-6));
     return static_cast<int>(good_fft_size(std::max<std::int64_t>(pixels, n)));
   };

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "fvr/error.hpp"
 #include "fvr/volume.hpp"
@@ -121,62 +124,128 @@ std::vector<Mat3> turntable(int n_views, double elevation_deg) {
   return out;
 }
 
-std::vector<Mat3> read_rotations(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error("cannot open rotation file '" + path + "'");
+namespace {
+// Rotation-file text for a message: at most 40 printable characters, quoted.
+std::string quoted_token(std::string_view s) {
+  std::string out = "'";
+  for (char c : s.substr(0, 40)) out += (c >= 0x20 && c < 0x7f) ? c : '?';
+  return out + (s.size() > 40 ? "...'" : "'");
+}
+}  // namespace
+
+std::vector<Mat3> parse_rotations(std::string_view text, const std::string& name) {
+  // Bounds that no real view list reaches; they keep hostile input cheap to refuse.
+  constexpr std::size_t kMaxLine = 4096;      // characters per line
+  constexpr std::size_t kMaxViews = 1000000;  // rotations per file
+  constexpr std::size_t kMaxToken = 64;       // characters per number
+  const std::string where = "rotation file '" + name + "'";
   std::vector<double> numbers;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(f, line)) {
+  std::size_t line_no = 0;
+  for (std::size_t pos = 0; pos < text.size();) {
+    const std::size_t nl = std::min(text.find('\n', pos), text.size());
+    std::string_view line = text.substr(pos, nl - pos);
+    pos = nl + 1;
     ++line_no;
-    if (auto h = line.find('#'); h != std::string::npos) line.resize(h);
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream is(line);
-    std::string tok;
-    while (is >> tok) {
-      try {
-        std::size_t used = 0;
-        double v = std::stod(tok, &used);
-        if (used != tok.size()) throw std::invalid_argument(tok);
-        numbers.push_back(v);
-      } catch (const std::exception&) {
-        throw Error("rotation file '" + path + "' line " + std::to_string(line_no) +
-                    ": not a number: '" + tok + "'");
+    const std::string at = where + " line " + std::to_string(line_no);
+    if (line.size() > kMaxLine)
+      throw FormatError(at + " is longer than " + std::to_string(kMaxLine) + " characters");
+    if (auto h = line.find('#'); h != std::string_view::npos) line = line.substr(0, h);
+    for (std::size_t i = 0; i < line.size();) {
+      auto sep = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == ','; };
+      while (i < line.size() && sep(line[i])) ++i;
+      if (i == line.size()) break;
+      std::size_t j = i;
+      while (j < line.size() && !sep(line[j])) ++j;
+      const std::string_view tok = line.substr(i, j - i);
+      i = j;
+      double v = 0;
+      bool ok = tok.size() <= kMaxToken &&
+                tok.find_first_not_of("0123456789+-.eE") == std::string_view::npos;
+      if (ok) {
+        const std::string t(tok);
+        char* end = nullptr;
+        v = std::strtod(t.c_str(), &end);
+        ok = end == t.c_str() + t.size() && std::isfinite(v);
       }
+      if (!ok) throw FormatError(at + ": not a finite number: " + quoted_token(tok));
+      if (numbers.size() == 9 * kMaxViews)
+        throw FormatError(where + " holds more than " + std::to_string(kMaxViews) + " rotations");
+      numbers.push_back(v);
     }
   }
-  if (numbers.empty()) throw Error("rotation file '" + path + "' holds no rotations");
+  if (numbers.empty()) throw FormatError(where + " holds no rotations");
   if (numbers.size() % 9)
-    throw Error("rotation file '" + path + "' holds " + std::to_string(numbers.size()) +
-                " numbers, not a multiple of 9 (one row-major 3x3 matrix per view)");
+    throw FormatError(where + " holds " + std::to_string(numbers.size()) +
+                      " numbers, not a multiple of 9 (one row-major 3x3 matrix per view)");
   std::vector<Mat3> out(numbers.size() / 9);
   for (std::size_t v = 0; v < out.size(); ++v) {
     std::copy_n(numbers.begin() + static_cast<std::ptrdiff_t>(9 * v), 9, out[v].begin());
     try {
       validate_rotation(out[v], 1e-5);
     } catch (const Error& e) {
-      throw Error("rotation file '" + path + "' view " + std::to_string(v) + ": " + e.what());
+      throw FormatError(where + " view " + std::to_string(v) + ": " + e.what());
     }
   }
   return out;
 }
 
+std::vector<Mat3> read_rotations(const std::string& path) {
+  // Checked before opening: a FIFO would block, /dev/zero would never end.
+  constexpr std::uintmax_t kMaxBytes = std::uintmax_t{256} << 20;
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(st))
+    throw FileError("cannot open rotation file '" + path + "': no such file");
+  if (!std::filesystem::is_regular_file(st))
+    throw FileError("rotation file '" + path + "' is not a regular file");
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw FileError("cannot read rotation file '" + path + "'");
+  if (size > kMaxBytes) throw FormatError("rotation file '" + path + "' is larger than 256 MiB");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw FileError("cannot open rotation file '" + path + "'");
+  std::string text(static_cast<std::size_t>(size), '\0');
+  if (!f.read(text.data(), static_cast<std::streamsize>(text.size())))
+    throw FileError("cannot read rotation file '" + path + "'");
+  return parse_rotations(text, path);
+}
+
 Detector resolve_detector(const Detector& d, const Volume& v) {
-  if (d.width < 0 || d.height < 0) throw Error("detector size must be positive");
+  if (d.width < 0 || d.height < 0) throw ArgumentError("detector size must be positive");
   if (d.du < 0 || d.dv < 0 || !std::isfinite(d.du) || !std::isfinite(d.dv))
-    throw Error("detector pixel spacing must be positive and finite");
+    throw ArgumentError("detector pixel spacing must be positive and finite");
+  for (double s : v.spacing)
+    if (!(std::isfinite(s) && s > 0))
+      throw ArgumentError("voxel spacing must be positive and finite to place a detector");
   Detector r = d;
   double smin = std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
   if (r.du == 0 && r.dv == 0) r.du = r.dv = smin;
   else if (r.du == 0) r.du = r.dv;
   else if (r.dv == 0) r.dv = r.du;
+  // Sizes are derived in double and bounded before they become ints: a spacing of 1e300 or
+  // a pixel of 1e-12 must give an error, not a wrapped or endless size.
+  constexpr double kMaxSide = 16384;
   Vec3 ext = physical_extent(v);
   double emax = std::max({ext[0], ext[1], ext[2]});
-  if (r.width == 0) r.width = static_cast<int>(std::ceil(emax / r.du - 1e-9));
-  if (r.height == 0) r.height = static_cast<int>(std::ceil(emax / r.dv - 1e-9));
-  if (r.width > 16384 || r.height > 16384)
-    throw Error("detector of " + std::to_string(r.width) + " x " + std::to_string(r.height) +
-                " pixels is too large (at most 16384 per side)");
+  auto side = [&](int given, double pixel, const char* axis) {
+    if (given > 0) {
+      if (given > kMaxSide)
+        throw ArgumentError("detector of " + std::to_string(given) + " pixels along " + axis +
+                            " is too large (at most 16384 per side)");
+      return given;
+    }
+    const double n = std::ceil(emax / pixel - 1e-9);
+    if (!(n <= kMaxSide)) {
+      std::ostringstream os;
+      os.precision(4);
+      os << "the default detector would be " << n << " pixels along " << axis
+         << " (the volume's largest extent " << emax << " over pixels of " << pixel
+         << "); at most 16384 per side: give --size or a larger --pixel";
+      throw ArgumentError(os.str());
+    }
+    return std::max(1, static_cast<int>(n));
+  };
+  r.width = side(r.width, r.du, "u");
+  r.height = side(r.height, r.dv, "v");
   return r;
 }
 

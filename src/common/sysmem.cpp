@@ -66,8 +66,8 @@ std::string format_bytes(std::size_t bytes) {
 void require_host_memory(std::size_t bytes, const std::string& what) {
   std::size_t avail = available_host_memory();
   if (bytes > avail)
-    throw Error(what + " needs " + format_bytes(bytes) + " of memory but only " +
-                format_bytes(avail) + " is available");
+    throw MemoryError(what + " needs " + format_bytes(bytes) + " of memory but only " +
+                      format_bytes(avail) + " is available");
 }
 
 }  // namespace fvr::detail

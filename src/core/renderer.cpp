@@ -1,6 +1,8 @@
 #include "fvr/renderer.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <thread>
 
@@ -87,13 +89,48 @@ ImageStack Renderer::render_batch(std::span<const Mat3> views) {
 
 namespace detail {
 int resolve_threads(int requested) {
-  if (requested < 0) throw Error("thread count must be positive");
+  if (requested < 0 || requested > max_threads)
+    throw ArgumentError("thread count must be 0 (all cores) to " + std::to_string(max_threads) +
+                        ", got " + std::to_string(requested));
   if (requested > 0) return requested;
   return std::max(1u, std::thread::hardware_concurrency());
 }
 }  // namespace detail
 
+namespace {
+// A number as %g: "1e-12", not std::to_string's "0.000000".
+std::string g6(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+void validate_options(const RenderOptions& opt) {
+  detail::resolve_threads(opt.threads);
+  if (!(opt.ray_step >= min_ray_step && opt.ray_step <= max_ray_step))
+    throw ArgumentError("ray step must be in [0.001, 4] smallest spacings, got " +
+                        g6(opt.ray_step));
+  if (!(opt.pad >= 1.0 && opt.pad <= 8.0))
+    throw ArgumentError("padding factor must be between 1 and 8, got " + g6(opt.pad));
+}
+
+// Values that would overflow float32 in the spectrum (or along a ray) give Inf/NaN images.
+void check_value_range(const Volume& v) {
+  double sum = 0.0;
+  for (float x : v.data) sum += std::fabs(static_cast<double>(x));
+  if (!(sum <= max_volume_sum)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "the volume's values are too large for float32 rendering (the sum of |voxel| is "
+       << sum << ", at most " << max_volume_sum << "); scale the volume down";
+    throw ArgumentError(os.str());
+  }
+}
+
+}  // namespace
+
 MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
+  validate_options(opt);
   if (opt.backend == Backend::cuda) {
 #if FVR_HAVE_CUDA
     return detail::plan_memory_cuda(dims, spacing, opt);
@@ -106,6 +143,8 @@ MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptio
 
 std::unique_ptr<Renderer> make_renderer(const Volume& volume, const RenderOptions& opt) {
   validate_volume(volume);
+  validate_options(opt);
+  check_value_range(volume);
   if (opt.backend == Backend::cuda) {
 #if FVR_HAVE_CUDA
     if (!detail::cuda_device_present())

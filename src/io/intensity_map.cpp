@@ -26,56 +26,83 @@ double percentile(std::vector<double>& work, double p) {
 
 double clamp01(double y) { return y > 0.0 ? (y < 1.0 ? y : 1.0) : 0.0; }
 
-// `count` comma-separated finite numbers of a mapping's parameters.
-std::vector<double> map_numbers(const std::string& text, std::size_t count, const std::string& what) {
+// Option text for a message: at most 60 printable characters, quoted.
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < 60; ++i)
+    out += (s[i] >= 0x20 && s[i] < 0x7f) ? s[i] : '?';
+  return out + (s.size() > 60 ? "...'" : "'");
+}
+
+// `count` comma-separated plain decimal numbers (no blanks, hex, inf or nan; at most 32
+// characters each) of a mapping's parameters.
+std::vector<double> map_numbers(const std::string& text, std::size_t count,
+                                const std::string& what) {
+  auto bad = [&] {
+    return ArgumentError("mapping " + what + ": expected " + std::to_string(count) +
+                         (count == 1 ? " number" : " comma-separated numbers") + ", got " +
+                         quoted(text));
+  };
   std::vector<double> out;
   std::size_t start = 0;
   while (start <= text.size()) {
     const std::size_t comma = std::min(text.find(',', start), text.size());
     const std::string item = text.substr(start, comma - start);
+    if (item.empty() || item.size() > 32 ||
+        item.find_first_not_of("0123456789+-.eE") != std::string::npos || out.size() == count)
+      throw bad();
     char* end = nullptr;
     const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
-      throw Error("mapping " + what + ": expected " + std::to_string(count) +
-                  " comma-separated numbers, got '" + text + "'");
+    if (end != item.c_str() + item.size() || !std::isfinite(v)) throw bad();
     out.push_back(v);
     start = comma + 1;
   }
-  if (out.size() != count)
-    throw Error("mapping " + what + ": expected " + std::to_string(count) +
-                " comma-separated numbers, got '" + text + "'");
+  if (out.size() != count) throw bad();
   return out;
 }
 
 }  // namespace
 
 IntensityMap parse_intensity_map(const std::string& text) {
+  // Bounds that keep every derived factor (1/W, L/W) finite in float, where the viewer's
+  // shader applies them.
+  constexpr double kMin = 1e-9, kMax = 1e15;
   IntensityMap m;
   std::string kind = text, rest;
-  if (auto c = text.find(':'); c != std::string::npos) {
+  const auto c = text.find(':');
+  if (c != std::string::npos) {
     kind = text.substr(0, c);
     rest = text.substr(c + 1);
   }
   if (kind == "auto" || kind == "percentile") {
     m.mode = MapMode::percentile;
-    if (!rest.empty()) {
-      std::vector<double> p = map_numbers(rest, 2, "auto:LO,HI");
+    if (c != std::string::npos) {
+      std::vector<double> p = map_numbers(rest, 2, kind + ":LO,HI");
       if (!(p[0] >= 0 && p[0] < p[1] && p[1] <= 100))
-        throw Error("mapping auto:LO,HI: need 0 <= LO < HI <= 100 (percentiles), got " + rest);
+        throw ArgumentError("mapping " + kind +
+                            ":LO,HI: need 0 <= LO < HI <= 100 (percentiles), got " + quoted(rest));
       m.p_low = p[0];
       m.p_high = p[1];
     }
   } else if (kind == "scale") {
     m.mode = MapMode::scale;
     m.scale = map_numbers(rest, 1, "scale:K")[0];
+    if (!(std::fabs(m.scale) >= kMin && std::fabs(m.scale) <= kMax))
+      throw ArgumentError("mapping scale:K: |K| must be from 1e-9 to 1e15, got " + quoted(rest));
   } else if (kind == "window") {
     std::vector<double> w = map_numbers(rest, 2, "window:W,L");
-    if (!(w[0] > 0)) throw Error("mapping window:W,L: the width W must be positive, got " + rest);
+    if (!(w[0] >= kMin && w[0] <= kMax))
+      throw ArgumentError("mapping window:W,L: the width W must be from 1e-9 to 1e15, got " +
+                          quoted(rest));
+    if (!(std::fabs(w[1]) <= kMax))
+      throw ArgumentError("mapping window:W,L: the level L must be within +-1e15, got " +
+                          quoted(rest));
     m.mode = MapMode::window;
     m.window = w[0];
     m.level = w[1];
   } else {
-    throw Error("unknown mapping '" + text + "': expected auto[:LO,HI], scale:K or window:W,L");
+    throw ArgumentError("unknown mapping " + quoted(text) +
+                        ": expected auto[:LO,HI], scale:K or window:W,L");
   }
   return m;
 }

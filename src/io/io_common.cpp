@@ -1,6 +1,9 @@
 // Format dispatch, output staging and the small helpers every reader and writer shares.
 #include "io/io_common.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -11,12 +14,19 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <system_error>
 #include <vector>
 
 #include "fvr/error.hpp"
 #include "fvr/image.hpp"
 #include "fvr/io.hpp"
+#include "io/header_check.hpp"
+#include "io/isolation.hpp"
 
 namespace fs = std::filesystem;
 
@@ -164,69 +174,349 @@ std::uintmax_t regular_file_size(const std::string& path) {
   require_readable_file(path);
   std::error_code ec;
   const std::uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw Error(path + ": cannot get the file size: " + ec.message());
+  if (ec) throw FileError(path + ": cannot get the file size: " + ec.message());
   return size;
 }
 
 void require_readable_file(const std::string& path) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) throw Error(path + ": no such file");
-  if (fs::is_directory(st)) throw Error(path + ": is a folder, expected a file");
+  if (!fs::exists(st)) throw FileError(path + ": no such file");
+  if (fs::is_directory(st)) throw FileError(path + ": is a folder, expected a file");
+  // A FIFO would block the open below forever, a device (/dev/zero) never ends.
+  if (!fs::is_regular_file(st))
+    throw FileError(path + ": is not a regular file (a FIFO, device or socket)");
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw Error(path + ": cannot open for reading: " + std::strerror(errno));
+  if (!f) throw FileError(path + ": cannot open for reading: " + std::strerror(errno));
 }
 
-StagedOutput::StagedOutput(const std::string& target) : target_(target) {
-  check_writable(target);
-  fs::path dir = target_.parent_path();
-  if (dir.empty()) dir = ".";
-  static std::atomic<unsigned> counter{0};
-  for (int attempt = 0;; ++attempt) {
-    std::string name = ".";  // hidden, and named after the target for whoever finds it
-    name += target_.filename().string();
-    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
-    const fs::path candidate = dir / name;
-    std::error_code ec;
-    if (fs::create_directory(candidate, ec)) {
-      stage_ = candidate;
-      return;
+std::string clean_library_message(const std::string& s) {
+  static const std::regex patterns[] = {
+      std::regex(
+          R"((itk::ERROR|ITK ERROR|itk::ExceptionObject)[: ]*(\w+)?(\(0x[0-9a-fA-F]+\))?:? *)"),
+      std::regex(R"((Location|File|Line|Description): *("[^"]*"|\S+)? *)"),
+      std::regex(R"((/[\w.+-]+)+\.(cxx|cpp|cc|hxx|txx|hpp|h|c)(:\d+)?:? *)"),
+      std::regex(R"(\(?0x[0-9a-fA-F]{4,}\)?)"),
+  };
+  std::string out = one_line(s);
+  // NrrdIO chains every caller's complaint ("[nrrd] nrrdLoad: trouble ... [nrrd] _nrrdX: the
+  // reason"): the reason is the last link.
+  if (const auto at = out.rfind("[nrrd] "); at != std::string::npos) {
+    std::string last = out.substr(at + 7);
+    static const std::regex function(R"(^_?\w+: *)");
+    out = std::regex_replace(last, function, "");
+  }
+  for (const std::regex& re : patterns) out = std::regex_replace(out, re, "");
+  out = one_line(out);
+  while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
+  if (out.size() > 300) out = out.substr(0, 297) + "...";
+  return out;
+}
+
+void validate_geometry(const Vec3& spacing, const Vec3& origin, const Mat3& direction,
+                       const std::string& path) {
+  auto text = [](const double* v, int n) {
+    std::ostringstream os;
+    os.precision(6);
+    for (int i = 0; i < n; ++i) os << (i ? ", " : "") << v[i];
+    return os.str();
+  };
+  for (double x : spacing)
+    if (!(std::isfinite(x) && x >= limits::min_spacing && x <= limits::max_spacing))
+      throw FormatError(path + ": voxel spacing " + text(spacing.data(), 3) +
+                        " is outside [1e-09, 1e+09] (or not finite)");
+  for (double x : origin)
+    if (!(std::isfinite(x) && std::fabs(x) <= limits::max_abs_origin))
+      throw FormatError(path + ": origin " + text(origin.data(), 3) +
+                        " is not finite or beyond 1e12");
+  for (double x : direction)
+    if (!std::isfinite(x))
+      throw FormatError(path + ": direction matrix " + text(direction.data(), 9) +
+                        " is not finite");
+  double dev = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double dot = 0;  // column i . column j
+      for (int r = 0; r < 3; ++r) dot += direction[3 * r + i] * direction[3 * r + j];
+      dev = std::max(dev, std::fabs(dot - (i == j ? 1.0 : 0.0)));
     }
-    if (ec || attempt > 100)
-      throw Error(target + ": cannot create a temporary folder in " + dir.string() + ": " +
-                  (ec ? ec.message() : std::string("name collisions")));
+  if (dev > 1e-3)
+    throw FormatError(path + ": direction matrix " + text(direction.data(), 9) +
+                      " is not orthonormal (|D^T D - I| = " + text(&dev, 1) + ")");
+}
+
+VolumeHeader header_of(const Volume& v, const VolumeFileInfo& info) {
+  VolumeHeader h;
+  h.info = info;
+  h.dims = v.dims;
+  h.spacing = v.spacing;
+  h.origin = v.origin;
+  h.direction = v.direction;
+  return h;
+}
+
+std::string real_path(const std::string& path) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(fs::path(path), ec), ec);
+  if (ec) p = fs::absolute(fs::path(path), ec).lexically_normal();
+  return p.string();
+}
+
+// ---- inputs this process has read
+// ----------------------------------------------------------------
+
+namespace {
+
+struct FileId {
+  dev_t dev;
+  ino_t ino;
+  bool operator<(const FileId& o) const { return dev != o.dev ? dev < o.dev : ino < o.ino; }
+  bool operator==(const FileId& o) const { return dev == o.dev && ino == o.ino; }
+};
+
+struct Protected {
+  std::mutex m;
+  std::set<std::string> paths;
+  std::set<FileId> ids;
+};
+
+Protected& protected_inputs() {
+  static Protected p;
+  return p;
+}
+
+std::optional<FileId> file_id(const fs::path& p) {
+  struct stat st;
+  if (::stat(p.c_str(), &st) != 0) return std::nullopt;
+  return FileId{st.st_dev, st.st_ino};
+}
+
+}  // namespace
+
+void protect_inputs(const std::vector<std::string>& files) {
+  Protected& p = protected_inputs();
+  std::lock_guard<std::mutex> lock(p.m);
+  for (const std::string& f : files) {
+    p.paths.insert(real_path(f));
+    if (auto id = file_id(f)) p.ids.insert(*id);
   }
 }
 
-StagedOutput::~StagedOutput() {
-  std::error_code ec;
-  if (!stage_.empty()) fs::remove_all(stage_, ec);
+void check_not_input(const fs::path& dest, const std::string& target,
+                     const std::vector<std::string>& inputs) {
+  const std::string real = real_path(dest.string());
+  const std::optional<FileId> id = file_id(dest);
+  auto refuse = [&](const std::string& input) {
+    const std::string what = real == real_path(target)
+                                 ? "'" + target + "'"
+                                 : "'" + target + "' (its file " + dest.filename().string() + ")";
+    throw FileError("output " + what + " would overwrite " + input +
+                    ", a file of the input; fvr never modifies its input: choose another name "
+                    "or folder");
+  };
+  for (const std::string& in : inputs) {
+    if (real_path(in) == real) refuse(in);
+    if (id && file_id(in) == id) refuse(in);
+  }
+  Protected& p = protected_inputs();
+  std::lock_guard<std::mutex> lock(p.m);
+  if (p.paths.count(real) || (id && p.ids.count(*id))) refuse(real);
 }
 
-void StagedOutput::commit() {
-  fs::path dir = target_.parent_path();
-  if (dir.empty()) dir = ".";
-  const fs::path main = stage_ / target_.filename();
-  if (!fs::is_regular_file(main)) throw Error(target_.string() + ": the writer produced no file");
-  // Detached data files first, so that the header never points at a missing file.
-  std::vector<fs::path> moved;
-  auto move = [&](const fs::path& from) {
-    std::error_code ec;
-    fs::rename(from, dir / from.filename(), ec);
-    if (ec) {
-      for (const fs::path& m : moved) fs::remove(m, ec);
-      throw Error(target_.string() + ": cannot move the finished file into place: " + ec.message());
-    }
-    moved.push_back(dir / from.filename());
-  };
-  std::vector<fs::path> others;
-  for (const fs::directory_entry& e : fs::directory_iterator(stage_))
-    if (e.path() != main) others.push_back(e.path());
-  for (const fs::path& p : others) move(p);
-  move(main);
+// ---- staging ------------------------------------------------------------------------------------
+
+namespace {
+
+// Staging folders not yet committed, for discard_pending_outputs().
+struct PendingStages {
+  std::mutex m;
+  std::set<std::string> dirs;
+};
+
+PendingStages& pending_stages() {
+  static PendingStages p;
+  return p;
 }
+
+// An exclusive lock on a folder for the moves of a set (flock on the folder itself: no lock
+// file is left behind).
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& dir)
+      : fd_(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)) {
+    if (fd_ >= 0)
+      while (::flock(fd_, LOCK_EX) != 0 && errno == EINTR) {
+      }
+  }
+  ~FolderLock() {
+    if (fd_ >= 0) ::close(fd_);  // closing releases the lock
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_;
+};
+
+}  // namespace
 
 }  // namespace detail
+
+struct OutputSet::Impl {
+  std::vector<fs::path> targets;  // as given
+  std::vector<fs::path> stages;   // one staging folder per target folder
+  std::vector<std::size_t> stage_of;
+  bool committed = false;
+};
+
+OutputSet::OutputSet(const std::vector<std::string>& targets) : impl_(new Impl) {
+  try {
+    static std::atomic<unsigned> counter{0};
+    std::vector<fs::path> dirs;
+    for (const std::string& t : targets) {
+      check_writable(t);
+      fs::path dir = fs::path(t).parent_path();
+      if (dir.empty()) dir = ".";
+      std::size_t k = 0;
+      while (k < dirs.size() && dirs[k] != dir) ++k;
+      if (k == dirs.size()) {
+        dirs.push_back(dir);
+        // Hidden, and named after the first target for whoever finds it.
+        for (int attempt = 0;; ++attempt) {
+          std::string name = ".";  // appended piecewise: GCC 12 warns wrongly on one expression
+          name += fs::path(t).filename().string();
+          name += ".tmp-";
+          name += std::to_string(::getpid());
+          name += '-';
+          name += std::to_string(counter.fetch_add(1));
+          const fs::path candidate = dir / name;
+          std::error_code ec;
+          {
+            detail::PendingStages& p = detail::pending_stages();
+            std::lock_guard<std::mutex> lock(p.m);
+            if (fs::create_directory(candidate, ec)) {
+              p.dirs.insert(candidate.string());
+              impl_->stages.push_back(candidate);
+              break;
+            }
+          }
+          if (ec || attempt > 100)
+            throw FileError(t + ": cannot create a temporary folder in " + dir.string() + ": " +
+                            (ec ? ec.message() : std::string("name collisions")));
+        }
+      }
+      impl_->targets.emplace_back(t);
+      impl_->stage_of.push_back(k);
+    }
+  } catch (...) {
+    this->~OutputSet();
+    throw;
+  }
+}
+
+OutputSet::~OutputSet() {
+  if (!impl_) return;
+  detail::PendingStages& p = detail::pending_stages();
+  for (const fs::path& s : impl_->stages) {
+    std::error_code ec;
+    fs::remove_all(s, ec);
+    std::lock_guard<std::mutex> lock(p.m);
+    p.dirs.erase(s.string());
+  }
+  delete impl_;
+  impl_ = nullptr;
+}
+
+std::string OutputSet::path(std::size_t i) const {
+  if (i >= impl_->targets.size()) throw Error("output set: no file " + std::to_string(i));
+  return (impl_->stages[impl_->stage_of[i]] / impl_->targets[i].filename()).string();
+}
+
+void OutputSet::commit() {
+  if (impl_->committed) throw Error("output set: already committed");
+  // Every move: detached data files first, so that a header never points at a missing file.
+  struct Move {
+    fs::path from, to;
+    std::string target;
+  };
+  std::vector<Move> first, last;
+  for (std::size_t i = 0; i < impl_->targets.size(); ++i) {
+    const fs::path staged = path(i);
+    if (!fs::is_regular_file(staged))
+      throw FileError(impl_->targets[i].string() + ": the writer produced no file");
+    fs::path dir = impl_->targets[i].parent_path();
+    if (dir.empty()) dir = ".";
+    last.push_back({staged, dir / staged.filename(), impl_->targets[i].string()});
+  }
+  for (std::size_t k = 0; k < impl_->stages.size(); ++k) {
+    const fs::path dir = impl_->stages[k].parent_path();
+    for (const fs::directory_entry& e : fs::directory_iterator(impl_->stages[k])) {
+      bool is_target = false;
+      for (const Move& m : last) is_target = is_target || m.from == e.path();
+      if (!is_target) {
+        std::string owner = impl_->targets[0].string();
+        for (std::size_t i = 0; i < impl_->targets.size(); ++i)
+          if (impl_->stage_of[i] == k) owner = impl_->targets[i].string();
+        first.push_back({e.path(), dir / e.path().filename(), owner});
+      }
+    }
+  }
+  // Nothing moves before every destination is known not to be an input.
+  for (const auto* list : {&first, &last})
+    for (const Move& m : *list) detail::check_not_input(m.to, m.target);
+
+  std::vector<std::unique_ptr<detail::FolderLock>> locks;
+  {
+    std::vector<std::string> dirs;
+    for (const fs::path& s : impl_->stages) dirs.push_back(fs::absolute(s.parent_path()).string());
+    std::sort(dirs.begin(), dirs.end());  // one order for every process: no deadlock
+    dirs.erase(std::unique(dirs.begin(), dirs.end()), dirs.end());
+    for (const std::string& d : dirs) locks.push_back(std::make_unique<detail::FolderLock>(d));
+  }
+  for (const auto* list : {&first, &last})
+    for (const Move& m : *list) {
+      std::error_code ec;
+      fs::rename(m.from, m.to, ec);
+      if (ec)
+        throw FileError(m.target + ": cannot move the finished file into place: " + ec.message());
+    }
+  impl_->committed = true;
+}
+
+void discard_pending_outputs() noexcept {
+  detail::PendingStages& p = detail::pending_stages();
+  // try_lock: a writer interrupted while registering a folder must not block the exit.
+  std::unique_lock<std::mutex> lock(p.m, std::try_to_lock);
+  for (int i = 0; i < 50 && !lock.owns_lock(); ++i) {
+    ::usleep(2000);
+    lock.try_lock();
+  }
+  if (!lock.owns_lock()) return;
+  for (const std::string& d : p.dirs) {
+    std::error_code ec;
+    for (int attempt = 0; attempt < 3 && fs::exists(d, ec); ++attempt) fs::remove_all(d, ec);
+  }
+  p.dirs.clear();
+}
+
+std::vector<std::string> output_files(const std::string& path) {
+  std::vector<std::string> out{path};
+  const std::string ext = file_extension(path);
+  if (ext == ".nhdr" || ext == ".mhd")
+    out.push_back(path.substr(0, path.size() - ext.size()) + ".raw");
+  return out;
+}
+
+void check_output_not_input(const std::string& path, const std::vector<std::string>& inputs) {
+  for (const std::string& f : output_files(path)) detail::check_not_input(f, path, inputs);
+}
+
+void release_protected_inputs() {
+  detail::Protected& p = detail::protected_inputs();
+  std::lock_guard<std::mutex> lock(p.m);
+  p.paths.clear();
+  p.ids.clear();
+}
 
 // ---- public API --------------------------------------------------------------------------------
 
@@ -242,50 +532,108 @@ std::string file_extension(const std::string& path) {
 }
 
 void check_writable(const std::string& path) {
-  if (path.empty()) throw Error("output path is empty");
+  if (path.empty()) throw ArgumentError("output path is empty");
   const fs::path p(path);
   std::error_code ec;
-  if (fs::is_directory(p, ec)) throw Error(path + ": is a folder, expected a file name");
-  if (p.filename().empty()) throw Error(path + ": has no file name");
+  if (fs::is_directory(p, ec)) throw FileError(path + ": is a folder, expected a file name");
+  if (p.filename().empty()) throw FileError(path + ": has no file name");
   fs::path dir = p.parent_path();
   if (dir.empty()) dir = ".";
-  if (!fs::exists(dir, ec)) throw Error(path + ": folder " + dir.string() + " does not exist");
-  if (!fs::is_directory(dir, ec)) throw Error(path + ": " + dir.string() + " is not a folder");
+  if (!fs::exists(dir, ec)) throw FileError(path + ": folder " + dir.string() + " does not exist");
+  if (!fs::is_directory(dir, ec)) throw FileError(path + ": " + dir.string() + " is not a folder");
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw Error(path + ": folder " + dir.string() + " is not writable");
+    throw FileError(path + ": folder " + dir.string() + " is not writable");
 }
 
-Volume read_volume(const std::string& path, VolumeFileInfo* info) {
-  if (path.empty()) throw Error("volume path is empty");
+namespace {
+
+bool is_itk_extension(const std::string& ext) {
+  for (const char* e :
+       {".nrrd", ".nhdr", ".mha", ".mhd", ".nii", ".nii.gz", ".tif", ".tiff", ".vtk", ".dcm"})
+    if (ext == e) return true;
+  return false;
+}
+
+std::string format_of(const std::string& ext) {
+  if (ext == ".nrrd" || ext == ".nhdr") return "NRRD";
+  if (ext == ".mha" || ext == ".mhd") return "MetaImage";
+  if (ext == ".nii" || ext == ".nii.gz") return "NIfTI";
+  if (ext == ".tif" || ext == ".tiff") return "TIFF";
+  if (ext == ".vtk") return "VTK legacy";
+  return "DICOM";
+}
+
+// Thrown by read_volume_header's hook to stop a read once the header is known.
+struct HeaderOnly {
+  VolumeHeader header;
+};
+
+}  // namespace
+
+Volume read_volume(const std::string& path, VolumeFileInfo* info, const ReadOptions& options) {
+  if (path.empty()) throw ArgumentError("volume path is empty");
   std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) throw Error(path + ": no such file or folder");
+  const fs::file_status st = fs::status(path, ec);  // follows symbolic links
+  if (!fs::exists(st)) throw FileError(path + ": no such file or folder");
+  const bool folder = fs::is_directory(st);
+  if (!folder && !fs::is_regular_file(st))
+    throw FileError(path +
+                    ": is not a regular file (a FIFO, device or socket); fvr reads volume files "
+                    "and DICOM folders");
+  if (!(options.timeout_s >= 0) || !std::isfinite(options.timeout_s))
+    throw ArgumentError("read timeout must be a positive number of seconds");
 
   VolumeFileInfo local;
   Volume v;
-  if (fs::is_directory(st)) {
-    v = detail::read_itk(path, &local);
-  } else {
-    const std::string ext = file_extension(path);
-    if (ext == ".vti") {
-      v = detail::read_vti(path, &local);
-    } else if (ext == ".nrrd" || ext == ".nhdr" || ext == ".mha" || ext == ".mhd" ||
-               ext == ".nii" || ext == ".nii.gz" || ext == ".tif" || ext == ".tiff" ||
-               ext == ".vtk" || ext == ".dcm") {
-      v = detail::read_itk(path, &local);
-    } else if (ext == ".raw") {
-      throw Error(path +
-                  ": a .raw file has no header; give its layout (dims, voxel type, "
-                  "byte order) to read it as raw");
+  const std::string ext = folder ? "" : file_extension(path);
+  if (ext == ".vti") {
+    // fvr's own reader (fuzzed), in this process.
+    v = detail::read_vti(path, &local);
+    local.files = {detail::real_path(path)};
+    detail::validate_geometry(v.spacing, v.origin, v.direction, path);
+    if (options.on_header) options.on_header(detail::header_of(v, local));
+  } else if (folder || is_itk_extension(ext)) {
+    const bool external = options.allow_external_data;
+    const detail::ReadJob job = [path, external](const detail::HeaderHook& hook,
+                                                 VolumeFileInfo* inf) {
+      return detail::read_itk(path, inf, external, hook);
+    };
+    if (options.isolate) {
+      v = detail::read_in_child(path, format_of(ext), job, &local, options);
     } else {
-      throw Error(path + ": unknown volume format '" + ext +
-                  "' (known: .nrrd .nhdr .mha .mhd .nii .nii.gz .vti .vtk .tif .tiff .dcm, "
-                  "a DICOM folder, or raw with an explicit layout)");
+      std::lock_guard<std::mutex> lock(detail::itk_mutex());
+      v = job(
+          options.on_header ? options.on_header : detail::HeaderHook([](const VolumeHeader&) {}),
+          &local);
     }
+  } else if (ext == ".raw") {
+    throw ArgumentError(path +
+                        ": a .raw file has no header; give its layout (dims, voxel type, "
+                        "byte order) to read it as raw");
+  } else {
+    throw FormatError(path + ": unknown volume format '" + ext +
+                      "' (known: .nrrd .nhdr .mha .mhd .nii .nii.gz .vti .vtk .tif .tiff .dcm, "
+                      "a DICOM folder, or raw with an explicit layout)");
   }
   validate_volume(v, path);
+  detail::protect_inputs(local.files);
   if (info) *info = local;
   return v;
+}
+
+VolumeHeader read_volume_header(const std::string& path, const ReadOptions& options) {
+  ReadOptions o = options;
+  o.on_header = [&options](const VolumeHeader& h) {
+    if (options.on_header) options.on_header(h);
+    throw HeaderOnly{h};
+  };
+  try {
+    read_volume(path, nullptr, o);
+  } catch (const HeaderOnly& done) {
+    detail::protect_inputs(done.header.info.files);
+    return done.header;
+  }
+  throw Error(path + ": the reader returned no header");
 }
 
 namespace {
@@ -296,8 +644,12 @@ void staged_write(const std::string& path, Write&& write) {
   detail::StagedOutput out(path);
   try {
     write(out.path());
+  } catch (const MemoryError& e) {
+    throw MemoryError(path + ": " + e.what());
+  } catch (const ArgumentError& e) {
+    throw ArgumentError(path + ": " + e.what());
   } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
+    throw FileError(path + ": " + e.what());
   }
   out.commit();
 }

@@ -3,8 +3,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "fvr/io.hpp"
 #include "fvr/types.hpp"
@@ -46,6 +48,29 @@ std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
 /// Collapses a multi-line library message into one trimmed line.
 std::string one_line(const std::string& s);
 
+/// One line of a library's message fit for the user: no source file paths and line numbers,
+/// no object addresses, no "itk::ERROR: Class(0x...)" prefixes, at most 300 characters.
+std::string clean_library_message(const std::string& s);
+
+/// Refuses (FormatError naming `path`) geometry outside the documented bounds: spacing finite
+/// in [1e-9, 1e9], origin finite within 1e12, direction finite and orthonormal within 1e-3.
+void validate_geometry(const Vec3& spacing, const Vec3& origin, const Mat3& direction,
+                       const std::string& path);
+
+/// The absolute, symlink-free form of a path (of the folder when the file does not exist).
+std::string real_path(const std::string& path);
+
+/// The header of a volume already read, with `info`.
+VolumeHeader header_of(const Volume& v, const VolumeFileInfo& info);
+
+/// Registers files as inputs of this process: no writer of fvr replaces them.
+void protect_inputs(const std::vector<std::string>& files);
+
+/// Throws FileError if writing `dest` would replace one of `inputs` or a protected input;
+/// `target` is the output as the user named it.
+void check_not_input(const std::filesystem::path& dest, const std::string& target,
+                     const std::vector<std::string>& inputs = {});
+
 /// "64x64x93".
 std::string dims_string(const Dims3& d);
 
@@ -55,29 +80,26 @@ std::uintmax_t regular_file_size(const std::string& path);
 /// Throws unless `path` names a readable regular file.
 void require_readable_file(const std::string& path);
 
-/// Output staging: files are written into a fresh hidden folder beside the target (same file
-/// system, so the final rename is atomic) under the target's own name, which keeps any
-/// detached data file that a writer adds (.nhdr, .mhd) pointing at the right name. commit()
-/// moves everything into place, the target last; destruction removes whatever is left.
+/// Output staging for one file: OutputSet (io.hpp) of a single target. Writers add detached
+/// data files (.nhdr, .mhd) beside the staged path; commit() moves them too, the target last.
 class StagedOutput {
  public:
-  explicit StagedOutput(const std::string& target);
-  ~StagedOutput();
-  StagedOutput(const StagedOutput&) = delete;
-  StagedOutput& operator=(const StagedOutput&) = delete;
-
+  explicit StagedOutput(const std::string& target) : set_({target}) {}
   /// Where the writer should write the target file.
-  std::string path() const { return (stage_ / target_.filename()).string(); }
-  void commit();
+  std::string path() const { return set_.path(0); }
+  void commit() { set_.commit(); }
 
  private:
-  std::filesystem::path target_, stage_;
+  OutputSet set_;
 };
 
 // ---- per-format entry points ------------------------------------------------------------------
 
-/// Reads through ITK: a file of a known extension, or a DICOM series folder.
-Volume read_itk(const std::string& path, VolumeFileInfo* info);
+/// Reads through ITK: a file of a known extension, or a DICOM series folder. The file first
+/// passes fvr's header checks (header_check.hpp); `hook` sees the validated header before any
+/// voxel is read. Not isolated by itself: read_volume runs it in a child process.
+Volume read_itk(const std::string& path, VolumeFileInfo* info, bool allow_external_data,
+                const std::function<void(const VolumeHeader&)>& hook);
 
 /// Reads a VTK XML image data file.
 Volume read_vti(const std::string& path, VolumeFileInfo* info);

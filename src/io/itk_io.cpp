@@ -14,18 +14,22 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdarg>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <vector>
 
 #include "common/sysmem.hpp"
 #include "fvr/error.hpp"
+#include "io/header_check.hpp"
 #include "io/io_common.hpp"
+#include "io/isolation.hpp"
 
 // ITK ships libtiff with its symbols prefixed "itk_"; its default warning handler prints every
 // private ImageJ tag to stderr. Weak, so that an ITK built against the system libtiff still links
@@ -56,10 +60,7 @@ void quiet_itk() {
 
 // ITK messages span lines and carry "itk::ERROR: Class(0x...): " prefixes: keep the words.
 std::string itk_reason(const itk::ExceptionObject& e) {
-  static const std::regex prefix(R"((itk::ERROR|ITK ERROR): *\w+\(0x[0-9a-fA-F]+\): *)");
-  std::string s = one_line(std::regex_replace(std::string(e.GetDescription()), prefix, ""));
-  if (s.size() > 400) s = s.substr(0, 400) + "...";
-  return s;
+  return clean_library_message(std::string(e.GetDescription()));
 }
 
 std::string component_name(const itk::ImageIOBase& io) {
@@ -88,22 +89,23 @@ std::string component_name(const itk::ImageIOBase& io) {
 }
 
 // Checks what the header said before any voxel is read, fills `info` and reserves memory.
-void check_header(const std::string& path, itk::ImageIOBase& io, const Image3& out,
-                  const std::string& format, VolumeFileInfo* info) {
+Dims3 check_itk_header(const std::string& path, itk::ImageIOBase& io, const Image3& out,
+                       const std::string& format, VolumeFileInfo* info) {
   info->format = format;
   info->component_type = component_name(io);
   info->components = static_cast<int>(io.GetNumberOfComponents());
   if (info->component_type == "unknown")
-    throw Error(path + ": unsupported voxel type in the " + format + " header");
+    throw FormatError(path + ": unsupported voxel type in the " + format + " header");
   if (info->components != 1)
-    throw Error(path + ": has " + std::to_string(info->components) + " components per voxel (" +
-                itk::ImageIOBase::GetPixelTypeAsString(io.GetPixelType()) +
-                "); fvr needs one scalar per voxel");
+    throw FormatError(path + ": has " + std::to_string(info->components) +
+                      " components per voxel (" +
+                      itk::ImageIOBase::GetPixelTypeAsString(io.GetPixelType()) +
+                      "); fvr needs one scalar per voxel");
   for (unsigned d = 3; d < io.GetNumberOfDimensions(); ++d)
     if (io.GetDimensions(d) > 1)
-      throw Error(path + ": is a " + std::to_string(io.GetNumberOfDimensions()) + "D image (axis " +
-                  std::to_string(d + 1) + " has " + std::to_string(io.GetDimensions(d)) +
-                  " samples); fvr reads 3D volumes");
+      throw FormatError(path + ": is a " + std::to_string(io.GetNumberOfDimensions()) +
+                        "D image (axis " + std::to_string(d + 1) + " has " +
+                        std::to_string(io.GetDimensions(d)) + " samples); fvr reads 3D volumes");
   const auto size = out.GetLargestPossibleRegion().GetSize();
   const Dims3 dims{static_cast<std::int64_t>(size[0]), static_cast<std::int64_t>(size[1]),
                    static_cast<std::int64_t>(size[2])};
@@ -113,19 +115,46 @@ void check_header(const std::string& path, itk::ImageIOBase& io, const Image3& o
   require_host_memory(
       n * (sizeof(float) + std::max(cs, sizeof(float))),
       "volume " + path + " (" + dims_string(dims) + " " + info->component_type + ")");
+  return dims;
 }
 
-Volume to_volume(const Image3& img) {
-  Volume v;
-  const auto size = img.GetLargestPossibleRegion().GetSize();
+// The header as ITK understood it, validated, for the hook that runs before the voxels.
+VolumeHeader make_header(const std::string& path, const Image3& img, const Dims3& dims,
+                         const VolumeFileInfo& info) {
+  VolumeHeader h;
+  h.info = info;
+  h.dims = dims;
   for (int d = 0; d < 3; ++d) {
-    v.dims[d] = static_cast<std::int64_t>(size[d]);
-    v.spacing[d] = img.GetSpacing()[d];
-    v.origin[d] = img.GetOrigin()[d];
-    for (int c = 0; c < 3; ++c) v.direction[3 * d + c] = img.GetDirection()[d][c];
+    h.spacing[d] = img.GetSpacing()[d];
+    h.origin[d] = img.GetOrigin()[d];
+    for (int c = 0; c < 3; ++c) h.direction[3 * d + c] = img.GetDirection()[d][c];
   }
+  validate_geometry(h.spacing, h.origin, h.direction, path);
+  return h;
+}
+
+// The volume the voxels will land in, handed to ITK's output image before Update() so that the
+// reader fills it directly: no second copy of the volume (with its page faults, costly on
+// some machines) after the read.
+Volume prepare_volume(Image3& img, const VolumeHeader& h) {
+  Volume v;
+  v.dims = h.dims;
+  v.spacing = h.spacing;
+  v.origin = h.origin;
+  v.direction = h.direction;
+  v.data.resize(v.voxel_count());
+  img.GetPixelContainer()->SetImportPointer(v.data.data(), v.data.size(), false);
+  return v;
+}
+
+// After Update(): the voxels are in `v` unless ITK chose a buffer of its own.
+Volume finish_volume(const Image3& img, Volume v) {
+  const auto size = img.GetLargestPossibleRegion().GetSize();
+  for (int d = 0; d < 3; ++d)
+    if (static_cast<std::int64_t>(size[d]) != v.dims[d])
+      throw FormatError("the reader changed the volume's size between header and voxels");
   const float* p = img.GetBufferPointer();
-  v.data.assign(p, p + v.voxel_count());
+  if (p != v.data.data()) std::copy(p, p + v.voxel_count(), v.data.begin());
   return v;
 }
 
@@ -193,24 +222,50 @@ bool imagej_spacing(const std::string& path, Vec3& spacing) {
 
 // ---- reading ------------------------------------------------------------------------------------
 
+// What the pre-check learnt that the ITK read must agree with.
+struct Expect {
+  std::vector<std::string> files;  // every file of the read, header first
+  std::optional<Dims3> dims;
+  bool imagej = false;  // TIFF: take ImageJ's spacing
+};
+
 Volume read_with(const std::string& path, itk::ImageIOBase* io, const std::string& format,
-                 VolumeFileInfo* info, const std::string& shown = "") {
+                 VolumeFileInfo* info, const HeaderHook& hook, const Expect& expect,
+                 const std::string& shown = "") {
   const std::string& name = shown.empty() ? path : shown;
+  // Messages about a scratch copy of the header must name the user's file.
+  auto named = [&](std::string m) {
+    if (!shown.empty())
+      for (auto at = m.find(path); at != std::string::npos; at = m.find(path, at + name.size()))
+        m.replace(at, path.size(), name);
+    return m;
+  };
   auto reader = itk::ImageFileReader<Image3>::New();
   reader->SetImageIO(io);
   reader->SetFileName(path);
   try {
     reader->UpdateOutputInformation();
   } catch (const itk::ExceptionObject& e) {
-    throw Error(name + ": cannot read the " + format + " header: " + itk_reason(e));
+    throw FormatError(name + ": cannot read the " + format + " header: " + named(itk_reason(e)));
   }
-  check_header(name, *io, *reader->GetOutput(), format, info);
+  const Dims3 dims = check_itk_header(name, *io, *reader->GetOutput(), format, info);
+  if (expect.dims && *expect.dims != dims)
+    throw FormatError(name + ": the " + format + " header declares " + dims_string(*expect.dims) +
+                      " voxels but the reader found " + dims_string(dims));
+  info->files = expect.files;
+  VolumeHeader h = make_header(name, *reader->GetOutput(), dims, *info);
+  if (expect.imagej && imagej_spacing(path, h.spacing)) {
+    info->format = h.info.format = "TIFF (ImageJ)";
+    validate_geometry(h.spacing, h.origin, h.direction, name);
+  }
+  hook(h);
+  Volume v = prepare_volume(*reader->GetOutput(), h);
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
-    throw Error(name + ": cannot read the " + format + " voxels: " + itk_reason(e));
+    throw FormatError(name + ": cannot read the " + format + " voxels: " + named(itk_reason(e)));
   }
-  return to_volume(*reader->GetOutput());
+  return finish_volume(*reader->GetOutput(), std::move(v));
 }
 
 // A NRRD header field "key: value", or empty key for comments and key/value pairs.
@@ -241,7 +296,8 @@ struct ScratchDir {
 // geometry, so the file is read through a copy of its header without it, the data still read
 // in place: relative data file names made absolute, attached data reached by "line skip".
 // Returns false when this does not apply.
-bool read_nrrd_without_space(const std::string& path, VolumeFileInfo* info, Volume& out) {
+bool read_nrrd_without_space(const std::string& path, VolumeFileInfo* info, const HeaderHook& hook,
+                             const Expect& expect, Volume& out) {
   std::ifstream f(path, std::ios::binary);
   std::vector<std::string> lines;
   for (std::string line; std::getline(f, line) && lines.size() < 10000;) {
@@ -309,23 +365,104 @@ bool read_nrrd_without_space(const std::string& path, VolumeFileInfo* info, Volu
     if (!o) return false;
   }
   auto io = itk::NrrdImageIO::New();
-  out = read_with(copy.string(), io, "NRRD", info, path);
+  out = read_with(copy.string(), io, "NRRD", info, hook, expect, path);
   return true;
 }
 
-Volume read_nrrd(const std::string& path, VolumeFileInfo* info) {
+Volume read_nrrd(const std::string& path, VolumeFileInfo* info, const HeaderHook& hook,
+                 const Expect& expect) {
   auto io = itk::NrrdImageIO::New();
+  // Only a header that ITK refuses gets the second try; the hook has not run then.
+  bool header_read = false;
+  const HeaderHook mark = [&](const VolumeHeader& h) {
+    header_read = true;
+    hook(h);
+  };
   try {
-    return read_with(path, io, "NRRD", info);
+    return read_with(path, io, "NRRD", info, mark, expect);
   } catch (const Error&) {
     Volume v;
-    if (read_nrrd_without_space(path, info, v)) return v;
+    if (!header_read && read_nrrd_without_space(path, info, hook, expect, v)) return v;
     throw;
   }
 }
 
+// ITK takes a series' slice spacing from its first two files, sorted by position: a duplicated,
+// missing or unevenly spaced slice would give wrong geometry with no error. Each file's position
+// along the slice normal must step evenly.
+void check_dicom_slices(const std::vector<std::string>& files, const std::string& shown) {
+  if (files.size() < 2) return;
+  std::vector<double> t;
+  std::vector<std::array<double, 6>> orientation;
+  Vec3 normal{0, 0, 1};
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    auto io = itk::GDCMImageIO::New();
+    io->SetFileName(files[i]);
+    try {
+      io->ReadImageInformation();
+    } catch (const itk::ExceptionObject& e) {
+      throw FormatError(shown + ": cannot read the DICOM header of " +
+                        fs::path(files[i]).filename().string() + ": " + itk_reason(e));
+    }
+    std::array<double, 6> o{};
+    for (int r = 0; r < 3; ++r) {
+      o[r] = io->GetDirection(0)[r];
+      o[3 + r] = io->GetDirection(1)[r];
+    }
+    for (double x : o)
+      if (!std::isfinite(x))
+        throw FormatError(shown + ": " + fs::path(files[i]).filename().string() +
+                          " has a non-finite Image Orientation");
+    if (i == 0)
+      normal = {o[1] * o[5] - o[2] * o[4], o[2] * o[3] - o[0] * o[5], o[0] * o[4] - o[1] * o[3]};
+    double pos = 0;
+    for (int r = 0; r < 3; ++r) {
+      const double x = io->GetOrigin(r);
+      if (!std::isfinite(x))
+        throw FormatError(shown + ": " + fs::path(files[i]).filename().string() +
+                          " has a non-finite Image Position");
+      pos += x * normal[r];
+    }
+    t.push_back(pos);
+    orientation.push_back(o);
+  }
+  auto name = [&](std::size_t i) { return fs::path(files[i]).filename().string(); };
+  for (std::size_t i = 1; i < files.size(); ++i)
+    for (int k = 0; k < 6; ++k)
+      if (std::fabs(orientation[i][k] - orientation[0][k]) > 1e-4)
+        throw FormatError(shown + ": slices " + name(0) + " and " + name(i) +
+                          " have different orientations; fvr reads a series of parallel slices");
+  std::vector<std::size_t> order(files.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return t[a] < t[b]; });
+  std::vector<double> gaps;
+  for (std::size_t i = 1; i < order.size(); ++i) gaps.push_back(t[order[i]] - t[order[i - 1]]);
+  std::vector<double> sorted = gaps;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
+  const double step = sorted[sorted.size() / 2];
+  auto mm = [](double x) {
+    std::ostringstream os;
+    os.precision(4);
+    os << x;
+    return os.str();
+  };
+  for (std::size_t i = 0; i < gaps.size(); ++i) {
+    const std::string a = name(order[i]), b = name(order[i + 1]);
+    if (gaps[i] <= 1e-6 * std::max(1.0, std::fabs(step)))
+      throw FormatError(shown + ": slices " + a + " and " + b +
+                        " are at the same position (a duplicated slice?)");
+    if (std::fabs(gaps[i] - step) > 0.02 * step + 1e-4)
+      throw FormatError(shown + ": uneven slice spacing: " + mm(gaps[i]) + " between " + a +
+                        " and " + b + " where the series steps by " + mm(step) +
+                        (gaps[i] > 1.5 * step ? " (a missing slice?)" : ""));
+  }
+}
+
 Volume read_dicom_series(const std::vector<std::string>& files, const std::string& shown,
-                         VolumeFileInfo* info) {
+                         VolumeFileInfo* info, const HeaderHook& hook) {
+  for (const std::string& f : files) require_readable_file(f);
+  check_dicom_slices(files, shown);
   auto io = itk::GDCMImageIO::New();
   auto reader = itk::ImageSeriesReader<Image3>::New();
   reader->SetImageIO(io);
@@ -333,15 +470,23 @@ Volume read_dicom_series(const std::vector<std::string>& files, const std::strin
   try {
     reader->UpdateOutputInformation();
   } catch (const itk::ExceptionObject& e) {
-    throw Error(shown + ": cannot read the DICOM series header: " + itk_reason(e));
+    throw FormatError(shown + ": cannot read the DICOM series header: " + itk_reason(e));
   }
-  check_header(shown, *io, *reader->GetOutput(), "DICOM", info);
+  const Dims3 dims = check_itk_header(shown, *io, *reader->GetOutput(), "DICOM", info);
+  if (dims[2] != static_cast<std::int64_t>(files.size()) && files.size() > 1)
+    throw FormatError(shown + ": the series has " + std::to_string(files.size()) +
+                      " files but the reader found " + std::to_string(dims[2]) + " slices");
+  info->files.clear();
+  for (const std::string& f : files) info->files.push_back(real_path(f));
+  const VolumeHeader h = make_header(shown, *reader->GetOutput(), dims, *info);
+  hook(h);
+  Volume v = prepare_volume(*reader->GetOutput(), h);
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
-    throw Error(shown + ": cannot read the DICOM series voxels: " + itk_reason(e));
+    throw FormatError(shown + ": cannot read the DICOM series voxels: " + itk_reason(e));
   }
-  return to_volume(*reader->GetOutput());
+  return finish_volume(*reader->GetOutput(), std::move(v));
 }
 
 // The series of a folder with the most files (the first such), or, given `member`, the series
@@ -364,18 +509,18 @@ std::vector<std::string> dicom_series(const std::string& dir, const std::string&
   return best;
 }
 
-Volume read_dicom_dir(const std::string& dir, VolumeFileInfo* info) {
+Volume read_dicom_dir(const std::string& dir, VolumeFileInfo* info, const HeaderHook& hook) {
   std::vector<std::string> files;
   try {
     files = dicom_series(dir, "");
   } catch (const itk::ExceptionObject& e) {
-    throw Error(dir + ": cannot scan the folder for DICOM files: " + itk_reason(e));
+    throw FormatError(dir + ": cannot scan the folder for DICOM files: " + itk_reason(e));
   }
-  if (files.empty()) throw Error(dir + ": folder holds no DICOM series");
-  return read_dicom_series(files, dir, info);
+  if (files.empty()) throw FormatError(dir + ": folder holds no DICOM series");
+  return read_dicom_series(files, dir, info, hook);
 }
 
-Volume read_dicom_file(const std::string& path, VolumeFileInfo* info) {
+Volume read_dicom_file(const std::string& path, VolumeFileInfo* info, const HeaderHook& hook) {
   // A file of a series stands for its whole series.
   std::vector<std::string> files;
   try {
@@ -384,9 +529,11 @@ Volume read_dicom_file(const std::string& path, VolumeFileInfo* info) {
   } catch (const itk::ExceptionObject&) {
     files.clear();
   }
-  if (files.size() > 1) return read_dicom_series(files, path, info);
+  if (files.size() > 1) return read_dicom_series(files, path, info, hook);
   auto io = itk::GDCMImageIO::New();
-  return read_with(path, io, "DICOM", info);
+  Expect expect;
+  expect.files = {real_path(path)};
+  return read_with(path, io, "DICOM", info, hook, expect);
 }
 
 template <unsigned D>
@@ -422,37 +569,47 @@ void write_typed(const std::string& path, itk::ImageIOBase* io, const Dims3& siz
 
 }  // namespace
 
-Volume read_itk(const std::string& path, VolumeFileInfo* info) {
+Volume read_itk(const std::string& path, VolumeFileInfo* info, bool allow_external_data,
+                const HeaderHook& hook) {
   quiet_itk();
   VolumeFileInfo local;
   if (!info) info = &local;
   std::error_code ec;
-  if (fs::is_directory(path, ec)) return read_dicom_dir(path, info);
+  if (fs::is_directory(path, ec)) return read_dicom_dir(path, info, hook);
   require_readable_file(path);
   const std::string ext = file_extension(path);
-  if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, info);
-  if (ext == ".dcm") return read_dicom_file(path, info);
+  if (ext == ".dcm") return read_dicom_file(path, info, hook);
+
+  // fvr's own checks first: ITK never sees a header they refuse.
+  CheckPolicy policy;
+  policy.allow_external_data = allow_external_data;
+  const HeaderFacts facts = check_header(path, policy);
+  Expect expect;
+  expect.files.push_back(real_path(path));
+  for (const std::string& f : facts.data_files) expect.files.push_back(real_path(f));
+  if (!facts.format.empty()) expect.dims = facts.dims;
+
+  if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, info, hook, expect);
   if (ext == ".mha" || ext == ".mhd") {
     auto io = itk::MetaImageIO::New();
-    return read_with(path, io, "MetaImage", info);
+    return read_with(path, io, "MetaImage", info, hook, expect);
   }
   if (ext == ".nii" || ext == ".nii.gz") {
     auto io = itk::NiftiImageIO::New();
-    return read_with(path, io, "NIfTI", info);
+    return read_with(path, io, "NIfTI", info, hook, expect);
   }
   if (ext == ".vtk") {
     auto io = itk::VTKImageIO::New();
-    return read_with(path, io, "VTK legacy", info);
+    return read_with(path, io, "VTK legacy", info, hook, expect);
   }
   if (ext == ".tif" || ext == ".tiff") {
     auto io = itk::TIFFImageIO::New();
     // Palette images hold their sample values as indices; a colour table is only display.
     io->SetExpandRGBPalette(false);
-    Volume v = read_with(path, io, "TIFF", info);
-    if (imagej_spacing(path, v.spacing)) info->format = "TIFF (ImageJ)";
-    return v;
+    expect.imagej = true;
+    return read_with(path, io, "TIFF", info, hook, expect);
   }
-  throw Error(path + ": no ITK reader for '" + ext + "'");
+  throw FormatError(path + ": no ITK reader for '" + ext + "'");
 }
 
 bool itk_can_write(const std::string& ext) {
@@ -475,6 +632,8 @@ void write_itk(const std::string& path, int ndim, const Dims3& size, const Vec3&
     io = itk::TIFFImageIO::New();
   else
     throw Error("no ITK writer for '" + ext + "'");
+  // No fork for a reader while ITK's writer runs (its global state would be copied mid-update).
+  std::lock_guard<std::mutex> lock(itk_mutex());
   try {
     if (ndim == 2)
       write_typed<2>(path, io, size, spacing, origin, direction, data);

@@ -11,27 +11,40 @@
 
 namespace fvr {
 
-Volume read_raw(const std::string& path, const RawLayout& layout) {
+VolumeHeader read_raw_header(const std::string& path, const RawLayout& layout) {
   const auto type = detail::parse_scalar_name(layout.voxel_type);
   if (!type)
-    throw Error(path + ": unknown raw voxel type '" + layout.voxel_type +
-                "' (use int8 uint8 int16 uint16 int32 uint32 int64 uint64 float32 float64)");
-  for (double s : layout.spacing)
-    if (!(std::isfinite(s) && s > 0))
-      throw Error(path + ": raw spacing must be positive and finite");
+    throw ArgumentError(
+        path + ": unknown raw voxel type '" + layout.voxel_type +
+        "' (use int8 uint8 int16 uint16 int32 uint32 int64 uint64 float32 float64)");
+  detail::validate_geometry(layout.spacing, Vec3{0, 0, 0}, identity3(), path + " (raw layout)");
   const std::size_t tsize = detail::scalar_size(*type);
   const std::size_t n = detail::checked_voxel_count(layout.dims, tsize, path);
   const std::uintmax_t data_bytes = static_cast<std::uintmax_t>(n) * tsize;
   if (layout.header_bytes > std::numeric_limits<std::uintmax_t>::max() - data_bytes)
-    throw Error(path + ": raw header size is too large");
+    throw ArgumentError(path + ": raw header size is too large");
   const std::uintmax_t expected = layout.header_bytes + data_bytes;
   const std::uintmax_t actual = detail::regular_file_size(path);
   if (actual != expected)
-    throw Error(path + ": file is " + std::to_string(actual) + " bytes but " +
-                std::to_string(layout.header_bytes) + " header bytes + " +
-                detail::dims_string(layout.dims) + " " + detail::scalar_name(*type) +
-                " voxels need " + std::to_string(expected) + " bytes");
+    throw FormatError(path + ": file is " + std::to_string(actual) + " bytes but " +
+                      std::to_string(layout.header_bytes) + " header bytes + " +
+                      detail::dims_string(layout.dims) + " " + detail::scalar_name(*type) +
+                      " voxels need " + std::to_string(expected) + " bytes");
 
+  VolumeHeader h;
+  h.info.format = "raw";
+  h.info.component_type = detail::scalar_name(*type);
+  h.info.files = {detail::real_path(path)};
+  h.dims = layout.dims;
+  h.spacing = layout.spacing;
+  return h;
+}
+
+Volume read_raw(const std::string& path, const RawLayout& layout) {
+  read_raw_header(path, layout);
+  const auto type = detail::parse_scalar_name(layout.voxel_type);
+  const std::size_t tsize = detail::scalar_size(*type);
+  const std::size_t n = detail::checked_voxel_count(layout.dims, tsize, path);
   detail::require_host_memory(n * sizeof(float),
                               "volume " + path + " (" + detail::dims_string(layout.dims) + ")");
   Volume v;
@@ -55,6 +68,7 @@ Volume read_raw(const std::string& path, const RawLayout& layout) {
     done += count;
   }
   validate_volume(v, path);
+  detail::protect_inputs({detail::real_path(path)});
   return v;
 }
 
