@@ -199,6 +199,10 @@ std::string clean_library_message(const std::string& s) {
       std::regex(R"(\(?0x[0-9a-fA-F]{4,}\)?)"),
   };
   std::string out = one_line(s);
+  // A failed assert() prints "prog: file:line: signature: Assertion `expr' failed.": keep expr.
+  static const std::regex assertion(R"(.*Assertion [`'](.*)' failed\.?.*)");
+  if (std::smatch m; std::regex_match(out, m, assertion))
+    out = "internal assertion '" + m[1].str() + "' failed";
   // NrrdIO chains every caller's complaint ("[nrrd] nrrdLoad: trouble ... [nrrd] _nrrdX: the
   // reason"): the reason is the last link.
   if (const auto at = out.rfind("[nrrd] "); at != std::string::npos) {
