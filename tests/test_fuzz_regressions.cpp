@@ -202,8 +202,9 @@ TEST(ParserBounds, VtiGeometryAndSizes) {
             8u);
   for (const char* s : {"1e300 1 1", "1e-10 1 1", "0 1 1", "-1 1 1", "nan 1 1", "inf 1 1", "1 1",
                         "1 1 1 1", "1e999 1 1"})
-    refused(vti(std::string("Spacing=\"") + s + "\""), "Spacing");
-  refused(vti("Origin=\"1e13 0 0\""), "Origin");
+    refused(vti(std::string("Spacing=\"") + s + "\""),
+            "pacing");  // "Spacing must be ..." or "voxel spacing ... is outside"
+  refused(vti("Origin=\"1e13 0 0\""), "origin 1e+13");
   refused(vti("Origin=\"nan 0 0\""), "Origin");
   refused(vti("Direction=\"1 0 0 0 1 0 0 0 inf\""), "Direction");
   refused(vti("Direction=\"2 0 0 0 1 0 0 0 1\""), "orthonormal");

@@ -593,8 +593,7 @@ Volume read_volume(const std::string& path, VolumeFileInfo* info, const ReadOpti
   if (ext == ".vti") {
     // fvr's own reader (fuzzed), in this process.
     v = detail::read_vti(path, &local);
-    local.files = {detail::real_path(path)};
-    detail::validate_geometry(v.spacing, v.origin, v.direction, path);
+    local.files = {detail::real_path(path)};  // the reader validated the geometry
     if (options.on_header) options.on_header(detail::header_of(v, local));
   } else if (folder || is_itk_extension(ext)) {
     const bool external = options.allow_external_data;

@@ -336,30 +336,13 @@ Volume read_vti_buffer(std::string_view bytes, const std::string& name, VolumeFi
       numbers(l, "Spacing", image.attribute("Spacing").as_string("1 1 1"), 3);
   const std::vector<double> origin =
       numbers(l, "Origin", image.attribute("Origin").as_string("0 0 0"), 3);
-  for (int d = 0; d < 3; ++d) {
-    // The bounds keep every derived size (detector, padded grid) finite and sane.
-    if (!(spacing[d] >= limits::min_spacing && spacing[d] <= limits::max_spacing))
-      throw format_error(l, "Spacing " + quote(image.attribute("Spacing").as_string()) +
-                                " is out of bounds (each in [1e-9, 1e9])");
-    if (std::fabs(origin[d]) > limits::max_abs_origin)
-      throw format_error(l, "Origin " + quote(image.attribute("Origin").as_string()) +
-                                " is out of bounds (|origin| <= 1e12)");
-  }
   if (const pugi::xml_attribute dir = image.attribute("Direction")) {
     const std::vector<double> m = numbers(l, "Direction", dir.as_string(), 9);
     std::copy(m.begin(), m.end(), v.direction.begin());
-    // Columns are the grid axes in world space: unit length and orthogonal (a reflection is
-    // allowed); anything else is not a direction.
-    double dev = 0;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) {
-        double dot = 0;
-        for (int r = 0; r < 3; ++r) dot += m[3 * r + a] * m[3 * r + b];
-        dev = std::max(dev, std::fabs(dot - (a == b ? 1.0 : 0.0)));
-      }
-    if (!(dev <= 1e-3))
-      throw format_error(l, "Direction " + quote(dir.as_string()) + " is not orthonormal");
   }
+  // The bounds every reader applies (io_common.hpp), before any size is derived from them.
+  validate_geometry({spacing[0], spacing[1], spacing[2]}, {origin[0], origin[1], origin[2]},
+                    v.direction, l.name);
   for (int d = 0; d < 3; ++d) v.spacing[d] = spacing[d];
   // Origin is the point of extent index 0; fvr's voxel 0 is the extent's first index.
   for (int r = 0; r < 3; ++r) {
