@@ -38,6 +38,7 @@
 #include <typeinfo>
 #include <vector>
 
+#include "common/message.hpp"
 #include "common/sysmem.hpp"
 #include "fvr/fvr.hpp"
 #include "fvr_config.hpp"
@@ -72,29 +73,12 @@ PyErrors& py_errors() {
   return errors;
 }
 
-// A message as one line. Those of other libraries (ITK, the C++ runtime) also lose object
-// pointers and source locations, which mean nothing to the user, and are cut short.
+// A message as one line (fvr's own are one already); those of other libraries (ITK, the C++
+// runtime) lose object pointers and source locations and are cut short, as the readers do.
 std::string one_line(const std::string& text, bool foreign) {
-  std::string s = text;
-  if (foreign) {
-    static const std::regex pointer(R"(\(0x[0-9A-Fa-f]+\))");
-    static const std::regex location(R"((^|\s)\S*\.(cxx|cpp|cc|c|hxx|hpp|h|txx|tcc)(:\d+)+:?)");
-    s = std::regex_replace(s, pointer, "");
-    s = std::regex_replace(s, location, "$1");
-  }
-  std::string out;
-  bool space = false;
-  for (char c : s) {
-    if (c == '\n' || c == '\r' || c == '\t' || c == ' ') {
-      space = !out.empty();
-      continue;
-    }
-    if (space) out += ' ';
-    space = false;
-    out += c;
-  }
-  const std::size_t limit = foreign ? 300 : 2000;
-  if (out.size() > limit) out = out.substr(0, limit - 3) + "...";
+  std::string out =
+      foreign ? fvr::detail::clean_library_message(text) : fvr::detail::one_line(text);
+  if (out.size() > 2000) out = out.substr(0, 1997) + "...";
   return out.empty() ? std::string("unknown error") : out;
 }
 

@@ -616,7 +616,7 @@ case("write_after_release", """
 # fvr.Error with one line (ITK's messages carry source locations and object pointers).
 ITK_LIKE = ("/build/itk/Modules/IO/NRRD/src/itkNrrdImageIO.cxx:345:\\nITK ERROR: "
             "NrrdImageIO(0x55d5c0a1b2c0): ReadImageInformation: Error reading x.nrrd:\\n"
-            "[nrrd] nrrdLoad: trouble")
+            "[nrrd] nrrdLoad: trouble [nrrd] _nrrdEncodingRaw_read: fread got only 64 of 13824")
 for kind, expect, match in [
     ("Error", "Error", "^m$"), ("FileError", "FileError", "^m$"),
     ("FormatError", "FormatError", "^m$"), ("ArgumentError", "ArgumentError", "^m$"),
@@ -624,8 +624,9 @@ for kind, expect, match in [
     ("bad_alloc", "OutOfMemoryError", "fvr._raise_cpp: out of memory"),
     ("length_error", "OutOfMemoryError", "too large"),
     ("filesystem_error", "FileError", "m"),
-    ("runtime_error", "Error", "^ITK ERROR: NrrdImageIO: ReadImageInformation: Error reading "
-                               "x.nrrd: \\[nrrd\\] nrrdLoad: trouble$"),
+    # Cleaned as the readers clean library messages: the last link of NrrdIO's chain, no
+    # source path, no object address.
+    ("runtime_error", "Error", "^fread got only 64 of 13824$"),
     ("int", "Error", "unknown error"),
 ]:
     message = ITK_LIKE if kind == "runtime_error" else "m"

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/message.hpp"
 #include "fvr/io.hpp"
 #include "fvr/types.hpp"
 #include "fvr/volume.hpp"
@@ -44,13 +45,6 @@ bool needs_swap(bool file_big_endian);
 /// the volume in float32 and in `bytes_per_voxel` fits in size_t.
 std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
                                 const std::string& what);
-
-/// Collapses a multi-line library message into one trimmed line.
-std::string one_line(const std::string& s);
-
-/// One line of a library's message fit for the user: no source file paths and line numbers,
-/// no object addresses, no "itk::ERROR: Class(0x...)" prefixes, at most 300 characters.
-std::string clean_library_message(const std::string& s);
 
 /// Refuses (FormatError naming `path`) geometry outside the documented bounds: spacing finite
 /// in [1e-9, 1e9], origin finite within 1e12, direction finite and orthonormal within 1e-3.
