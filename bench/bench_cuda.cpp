@@ -114,12 +114,17 @@ std::string json_stat(const char* k, const Stat& s) {
   return os.str();
 }
 
+// The filter of the stage table: the default (kb:5), or trilinear for the peer comparison (the
+// peers interpolate trilinearly: like for like).
+FilterSpec g_table_filter{};
+
 SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
   SizeResult R;
   R.n = n;
   Sample smp = make_sample(n);
   RenderOptions opt;
   opt.backend = Backend::cuda;
+  opt.filter = g_table_filter;
   std::vector<double> up, pre, fft, ctor;
   std::unique_ptr<detail::FourierCuda> r;
   const int builds = n <= 512 ? 3 : 1;
@@ -244,6 +249,7 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
                                               {FilterKind::cubic},
                                               {FilterKind::hamming_sinc},
                                               {FilterKind::kaiser_bessel, 4},
+                                              {FilterKind::kaiser_bessel, 5},
                                               {FilterKind::kaiser_bessel, 6},
                                               {FilterKind::kaiser_bessel, 8}}) {
     RenderOptions opt;
@@ -322,6 +328,7 @@ void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) 
   for (auto [order, name] : {std::pair{SpectrumOrder::linear, "linear"},
                              std::pair{SpectrumOrder::bricked, "bricked"}}) {
     for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::cubic},
+                         FilterSpec{FilterKind::kaiser_bessel, 5},
                          FilterSpec{FilterKind::kaiser_bessel, 6}}) {
       RenderOptions opt;
       opt.backend = Backend::cuda;
@@ -344,7 +351,7 @@ void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) 
         b.push_back(1e3 * r.last_view_device_ms());
       }
       double batch = 0;
-      if (f.kind == FilterKind::trilinear) {
+      if (f.kind == FilterKind::trilinear || f.width == 5) {
         std::vector<Mat3> many = random_views(2 * r.batch_views(), 78);
         detail::DeviceFloats db(many.size() * npix);
         r.render_device(many, db.data());
@@ -414,7 +421,8 @@ int largest_fitting(std::FILE* out, std::size_t free_bytes, const char* what) {
 }
 
 void print_table(const std::vector<SizeResult>& rs, std::FILE* out) {
-  std::fprintf(out, "\nTable 1 stages, trilinear, pad 2, Gaussian phantom (ms; min / median)\n");
+  std::fprintf(out, "\nTable 1 stages, %s, pad 2, Gaussian phantom (ms; min / median)\n",
+               filter_name(g_table_filter).c_str());
   std::fprintf(out, "  %-26s", "N");
   for (const auto& r : rs) std::fprintf(out, " %21d", r.n);
   std::fprintf(out, "\n");
@@ -565,7 +573,9 @@ int run(int argc, char** argv) {
     else if (a == "--json")
       json_path = next();
     else if (a == "--peer")
-      peer = true, sizes = parse_sizes(next());
+      peer = true, sizes = parse_sizes(next()), g_table_filter = {FilterKind::trilinear};
+    else if (a == "--filter")
+      g_table_filter = parse_filter(next());
     else if (a == "--phantom") {
       int n = std::stoi(next());
       Phantom ph = gaussian_phantom({n, n, n}, {1, 1, 1});

@@ -40,6 +40,11 @@ int fvr_fuzz_read(const std::uint8_t* data, std::size_t size) {
     // No header check stands before GDCM, which asserts on malformed files: DICOM goes through
     // the child process, as in the CLI (the crash then must come back as one error line).
     opts.isolate = path.ends_with(".dcm");
+    // A child that does not finish (GDCM looping on a malformed file, or a fork that inherited a
+    // lock) is the isolation's to stop: its deadline (30 s by default) must come before
+    // libFuzzer's per-input timeout, so that a stopped read is checked as the one-line error the
+    // CLI gives, not reported as a hang of the target (CI saw that once, at 10 s).
+    if (opts.isolate) opts.timeout_s = 4.0;
     const fvr::Volume v = fvr::read_volume(path, nullptr, opts);
     fvr::fuzz::check_volume("fuzz_read", v);
   });

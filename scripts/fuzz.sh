@@ -63,6 +63,14 @@ ASAN_OPTIONS=detect_leaks=0 python3 fuzz/make_corpus.py --fvr "$B/fvr" --out "$B
   --regressions tests/fuzz
 
 # ---- run ---------------------------------------------------------------------------------------
+# libFuzzer's per-input timeout: 10 s, 20 s for fuzz_read, whose ITK reads and DICOM children
+# (stopped by their own 4 s deadline, entry_read.cpp) run under ASan on 2 shared cores.
+timeout_of() {
+  case "$1" in
+    fuzz_read) echo 20 ;;
+    *) echo 10 ;;
+  esac
+}
 max_len() {
   case "$1" in
     fuzz_options) echo 512 ;;
@@ -78,8 +86,8 @@ run_target() {
   [ "$t" = fuzz_read ] && [ -f fuzz/fuzz_header_check.dict ] && dict="-dict=fuzz/fuzz_header_check.dict"
   # Inputs that would not finish or grow without bound count as findings too.
   local rc=0
-  "$B/fuzz/$t" "$B/corpus/$t" "$B/seeds/$t" -max_total_time="$seconds" -timeout=10 \
-    -rss_limit_mb=4096 -max_len="$(max_len "$t")" -print_final_stats=1 \
+  "$B/fuzz/$t" "$B/corpus/$t" "$B/seeds/$t" -max_total_time="$seconds" \
+    -timeout="$(timeout_of "$t")" -rss_limit_mb=4096 -max_len="$(max_len "$t")" -print_final_stats=1 \
     -artifact_prefix="$B/crashes/$t/" $dict >"$B/logs/$t.log" 2>&1 || rc=$?
   echo $rc >"$B/logs/$t.rc"
 }

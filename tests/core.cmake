@@ -1,1 +1,2 @@
-fvr_test(test_core LIBS fvr SOURCES test_geometry.cpp test_filter.cpp test_fourier.cpp LABELS cpu)
+fvr_test(test_core LIBS fvr SOURCES test_geometry.cpp test_filter.cpp test_fourier.cpp test_accuracy.cpp
+         LABELS cpu)

@@ -67,12 +67,13 @@ double cpu_gpu_difference(const Volume& v, RenderOptions opt) {
 
 std::vector<FilterSpec> filters_under_test() {
   // Every kind at its default width, plus widths that take the other kernel instantiations
-  // (fixed tap counts 4, 7, 8 and the run-time tap count: sinc:9, kb:5).
+  // (fixed tap counts 4, 5, 6, 7, 8 and the run-time tap count: sinc:9, kb:7).
   return {{FilterKind::nearest},          {FilterKind::trilinear},
           {FilterKind::hamming_sinc},     {FilterKind::hamming_sinc, 7},
           {FilterKind::hamming_sinc, 9},  {FilterKind::cubic},
           {FilterKind::kaiser_bessel},    {FilterKind::kaiser_bessel, 4},
-          {FilterKind::kaiser_bessel, 5}, {FilterKind::kaiser_bessel, 8}};
+          {FilterKind::kaiser_bessel, 6}, {FilterKind::kaiser_bessel, 7},
+          {FilterKind::kaiser_bessel, 8}};
 }
 
 TEST(CudaFourier, MatchesCpuForEveryFilterPaddingAndCompensation) {

@@ -57,7 +57,7 @@ TEST(Filter, ParsingAndNames) {
   EXPECT_THROW(parse_filter("kb:x"), Error);
   EXPECT_THROW(parse_filter("nearest:3"), Error);
   // Beatty's beta for width 6 at twofold oversampling.
-  EXPECT_NEAR(resolve_filter(parse_filter("kb"), 2.0).beta, 13.8551, 1e-3);
+  EXPECT_NEAR(resolve_filter(parse_filter("kb"), 2.0).beta, 11.4410, 1e-3);  // width 5
 }
 
 }  // namespace

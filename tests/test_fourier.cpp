@@ -136,6 +136,7 @@ class GaussianAccuracy : public ::testing::Test {
 
 TEST_F(GaussianAccuracy, TrilinearWithCompensationAtPadTwo) {
   RenderOptions opt;
+  opt.filter = {FilterKind::trilinear};
   opt.pad = 2;
   double with = max_error_over_views(volume_, phantom_, opt);
   opt.compensate = false;

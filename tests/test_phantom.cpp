@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <random>
 #include <string>
@@ -14,6 +16,7 @@
 #include "fvr/geometry.hpp"
 #include "fvr/phantom.hpp"
 #include "test_util.hpp"
+#include "tolerances.hpp"
 
 namespace fvr {
 namespace {
@@ -567,6 +570,246 @@ TEST(Phantom, MakePhantomByName) {
     EXPECT_NE(m.find("shepp-logan"), std::string::npos) << m;
   }
   EXPECT_THROW(make_phantom("", dims, s), Error);
+}
+
+// ---- band-limited voxelisation --------------------------------------------------------------
+
+// The window of sample_phantom_band_limited, as its documentation states it: a Gaussian blur
+// of 1.25 voxels' standard deviation along each axis.
+constexpr double kWindowSigmaVoxels = 1.25;
+
+double ellipsoid_mass(const Phantom& ph) {
+  double m = 0.0;
+  for (const Ellipsoid& e : ph.ellipsoids)
+    m += e.density * 4.0 / 3.0 * kPi * e.semi_axes[0] * e.semi_axes[1] * e.semi_axes[2];
+  return m;
+}
+
+// A lower bound on the distance from x to the ellipsoid's surface: |(|y| - 1)| times the
+// smallest semi-axis, y the point in the ellipsoid's unit-sphere frame.
+double surface_distance_bound(const Ellipsoid& e, const Vec3& x) {
+  const Vec3 w{x[0] - e.centre[0], x[1] - e.centre[1], x[2] - e.centre[2]};
+  double yy = 0.0;
+  for (int j = 0; j < 3; ++j) {
+    const double y = dot3(col(e.rotation, j), w) / e.semi_axes[j];
+    yy += y * y;
+  }
+  const double amin = std::min({e.semi_axes[0], e.semi_axes[1], e.semi_axes[2]});
+  return std::abs(std::sqrt(yy) - 1.0) * amin;
+}
+
+// Fraction of the energy of the rows along `axis` in the top quarter of that axis's band
+// (|k| >= 3/4 of Nyquist), by direct DFTs of every row.
+double energy_near_nyquist(const Volume& v, int axis) {
+  const std::int64_t n = v.dims[axis];
+  const std::int64_t o1 = v.dims[(axis + 1) % 3], o2 = v.dims[(axis + 2) % 3];
+  const std::int64_t kmin =
+      static_cast<std::int64_t>(std::ceil(0.75 * static_cast<double>(n) / 2.0));
+  std::vector<double> cs(static_cast<std::size_t>(n * n)), sn(cs.size());
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t i = 0; i < n; ++i) {
+      const double a = 2.0 * kPi * static_cast<double>((k * i) % n) / static_cast<double>(n);
+      cs[static_cast<std::size_t>(k * n + i)] = std::cos(a);
+      sn[static_cast<std::size_t>(k * n + i)] = std::sin(a);
+    }
+  double high = 0.0, total = 0.0;
+  std::vector<double> row(static_cast<std::size_t>(n));
+  for (std::int64_t b = 0; b < o2; ++b)
+    for (std::int64_t a = 0; a < o1; ++a) {
+      for (std::int64_t i = 0; i < n; ++i) {
+        std::int64_t idx[3];
+        idx[axis] = i;
+        idx[(axis + 1) % 3] = a;
+        idx[(axis + 2) % 3] = b;
+        row[static_cast<std::size_t>(i)] = v.at(idx[0], idx[1], idx[2]);
+        total += row[static_cast<std::size_t>(i)] * row[static_cast<std::size_t>(i)];
+      }
+      for (std::int64_t k = kmin; k <= n - kmin; ++k) {  // |k| >= kmin, both signs
+        double re = 0.0, im = 0.0;
+        for (std::int64_t i = 0; i < n; ++i) {
+          re += row[static_cast<std::size_t>(i)] * cs[static_cast<std::size_t>(k * n + i)];
+          im += row[static_cast<std::size_t>(i)] * sn[static_cast<std::size_t>(k * n + i)];
+        }
+        high += (re * re + im * im) / static_cast<double>(n);  // Parseval: sum |X|^2 / n
+      }
+    }
+  return high / total;
+}
+
+// An odd, non-cubic, anisotropic grid with ellipsoids (rotated, overlapping) and a Gaussian,
+// all well inside the box, so that nothing is lost to its faces.
+struct BandLimitedCase {
+  Dims3 dims{61, 75, 53};
+  Vec3 spacing{1.0, 0.8, 1.3};
+  Phantom ph;
+  BandLimitedCase() {
+    ph.ellipsoids.push_back(
+        {{1.5, -2.0, 3.0}, {18, 12, 16}, axis_angle({0.6, 0.0, 0.8}, 0.4), 1.0});
+    ph.ellipsoids.push_back({{-4.0, 5.0, -2.0}, {6, 9, 4}, axis_angle({0.0, 0.6, 0.8}, 1.1), 0.5});
+    ph.ellipsoids.push_back({{7.0, 3.0, -6.0}, {3, 2, 4}, identity3(), -0.3});
+    ph.gaussians.push_back({{-6.0, -8.0, 5.0}, {3.0, 2.5, 4.0}, 0.7});
+  }
+};
+
+TEST(Phantom, BandLimitedGeometryAndBadInput) {
+  const BandLimitedCase c;
+  const Volume hard = sample_phantom(c.ph, c.dims, c.spacing);
+  const Volume bl = sample_phantom_band_limited(c.ph, c.dims, c.spacing);
+  EXPECT_EQ(bl.dims, hard.dims);
+  EXPECT_EQ(bl.spacing, hard.spacing);
+  EXPECT_EQ(bl.origin, hard.origin);
+  EXPECT_EQ(bl.data.size(), hard.data.size());
+  EXPECT_THROW(sample_phantom_band_limited(c.ph, {0, 4, 4}, c.spacing), Error);
+  EXPECT_THROW(sample_phantom_band_limited(c.ph, {4, 4, 4}, {1, 0, 1}), Error);
+  EXPECT_THROW(sample_phantom_band_limited(c.ph, {4, 4, 4}, {1, NAN, 1}), Error);
+  EXPECT_THROW(band_limited_projection(c.ph, {1, 0, 1}, identity3(), Detector{8, 8, 1, 1}), Error);
+  EXPECT_THROW(band_limited_projection(c.ph, c.spacing, identity3(), Detector{0, 8, 1, 1}), Error);
+  EXPECT_THROW(
+      band_limited_projection(c.ph, c.spacing, {2, 0, 0, 0, 1, 0, 0, 0, 1}, Detector{8, 8, 1, 1}),
+      Error);
+  // Work arrays that do not fit: one clear error, before anything is allocated.
+  setenv("FVR_MEMORY_LIMIT", "100000", 1);
+  try {
+    sample_phantom_band_limited(c.ph, c.dims, c.spacing);
+    ADD_FAILURE() << "no error under a 100 kB memory limit";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("band-limited phantom"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+  unsetenv("FVR_MEMORY_LIMIT");
+}
+
+// The window is 1 at k = 0, so the sum (times the voxel volume) is the phantom's mass; what is
+// left is float rounding and the window's tails beyond the box.
+TEST(Phantom, BandLimitedKeepsMass) {
+  const BandLimitedCase c;
+  const Volume v = sample_phantom_band_limited(c.ph, c.dims, c.spacing);
+  const double mass = ellipsoid_mass(c.ph) + gaussian_mass(c.ph);
+  const double dv = c.spacing[0] * c.spacing[1] * c.spacing[2];
+  const double err = std::abs(sum_voxels(v) * dv - mass) / mass;
+  std::printf("band-limited mass: relative error %.3g (odd anisotropic case)\n", err);
+  EXPECT_LT(err, 1e-7);  // measured 1.4e-8
+
+  // The Shepp-Logan head fills 90% of its box: 6.4 voxels (5 window sigmas) to each face at 128.
+  const Dims3 d{128, 128, 128};
+  const Phantom sl = shepp_logan_phantom(d, {1, 1, 1});
+  const double sl_mass = ellipsoid_mass(sl);
+  const double sl_err =
+      std::abs(sum_voxels(sample_phantom_band_limited(sl, d, {1, 1, 1})) - sl_mass) / sl_mass;
+  std::printf("band-limited mass: relative error %.3g (shepp-logan 128)\n", sl_err);
+  EXPECT_LT(sl_err, 1e-7);  // measured 4e-11
+}
+
+// Away from every edge the blur changes nothing: a Gaussian of sigma 1.25 voxels holds all but
+// 0.5 erfc(5 / sqrt 2) ~ 3e-7 of its mass within 5 sigma. What reaches further is the ringing of
+// the spectrum's cut at Nyquist (the window is 4.5e-4 there): measured 1.2e-5 at most, over
+// 563k voxels, for density steps up to 1.
+TEST(Phantom, BandLimitedMatchesPointSamplesAwayFromEdges) {
+  const Dims3 dims{97, 111, 89};
+  const Vec3 s{1.0, 0.9, 1.2};
+  const Phantom ph = shepp_logan_phantom(dims, s);
+  const Volume hard = sample_phantom(ph, dims, s);
+  const Volume bl = sample_phantom_band_limited(ph, dims, s);
+  const double reach = 5.0 * kWindowSigmaVoxels * std::max({s[0], s[1], s[2]});
+  double worst = 0.0;
+  std::size_t checked = 0;
+  for (std::int64_t k = 0; k < dims[2]; ++k)
+    for (std::int64_t j = 0; j < dims[1]; ++j)
+      for (std::int64_t i = 0; i < dims[0]; ++i) {
+        const Vec3 x{static_cast<double>(i - dims[0] / 2) * s[0],
+                     static_cast<double>(j - dims[1] / 2) * s[1],
+                     static_cast<double>(k - dims[2] / 2) * s[2]};
+        bool far = true;
+        for (const Ellipsoid& e : ph.ellipsoids) far = far && surface_distance_bound(e, x) > reach;
+        if (!far) continue;
+        ++checked;
+        worst = std::max(worst, std::abs(static_cast<double>(bl.at(i, j, k)) - hard.at(i, j, k)));
+      }
+  std::printf(
+      "band-limited vs point samples: %zu voxels 5 sigma from every edge, max |diff| %.3g\n",
+      checked, worst);
+  EXPECT_GT(checked, bl.data.size() / 4);
+  EXPECT_LT(worst, 5e-5);
+}
+
+// Point samples of hard edges put energy at every frequency up to Nyquist, where it folds back
+// as moire; the band-limited volume has almost none there. Measured (fraction of the energy of
+// the rows along x, y, z): hard 3.9e-2, 2.2e-2, 3.4e-2; band-limited 2.8e-7, 8.1e-9, 1.2e-7 (the
+// window is below 1.3e-2 in amplitude from 3/4 of Nyquist on).
+TEST(Phantom, BandLimitedHasLittleEnergyNearNyquist) {
+  const Dims3 dims{97, 111, 89};
+  const Vec3 s{1.0, 0.9, 1.2};
+  const Phantom ph = shepp_logan_phantom(dims, s);
+  const Volume hard = sample_phantom(ph, dims, s);
+  const Volume bl = sample_phantom_band_limited(ph, dims, s);
+  for (int axis = 0; axis < 3; ++axis) {
+    const double eh = energy_near_nyquist(hard, axis), eb = energy_near_nyquist(bl, axis);
+    std::printf("energy above 3/4 Nyquist along axis %d: hard %.3g, band-limited %.3g\n", axis, eh,
+                eb);
+    EXPECT_GT(eh, 1e-5);
+    EXPECT_LT(eb, 1e-6);
+    EXPECT_LT(eb, 1e-4 * eh);
+  }
+}
+
+// The z sum of the band-limited volume against band_limited_projection on an axis view with
+// pixels = voxels: the volume's samples are those of the continuous band-limited phantom up to
+// the spectrum cut at its Nyquist, which is what the tolerance bounds.
+TEST(Phantom, BandLimitedProjectionMatchesVolumeSum) {
+  const Dims3 dims{97, 111, 89};
+  const Vec3 s{1.0, 0.9, 1.2};
+  for (const bool shepp : {true, false}) {
+    const Phantom ph = shepp ? shepp_logan_phantom(dims, s) : BandLimitedCase().ph;
+    const Volume v = sample_phantom_band_limited(ph, dims, s);
+    const int nx = static_cast<int>(dims[0]), ny = static_cast<int>(dims[1]);
+    std::vector<float> sum(static_cast<std::size_t>(nx) * ny);
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        double acc = 0.0;
+        for (int k = 0; k < dims[2]; ++k) acc += v.at(i, j, k);
+        sum[static_cast<std::size_t>(i + nx * j)] = static_cast<float>(acc * s[2]);
+      }
+    const Image img = band_limited_projection(ph, s, identity3(), Detector{nx, ny, s[0], s[1]});
+    ASSERT_EQ(img.pixels.size(), sum.size());
+    const double e = test::rel_l2(sum, img.pixels);
+    const double hard = test::rel_l2(
+        sum, analytic_projection(ph, identity3(), Detector{nx, ny, s[0], s[1]}).pixels);
+    std::printf("z sum vs band_limited_projection (%s): rel L2 %.3g; vs analytic_projection %.3g\n",
+                shepp ? "shepp-logan" : "mixed", e, hard);
+    EXPECT_LT(e, test::tol::kBandLimitedProjection);
+    EXPECT_GT(hard, 100 * test::tol::kBandLimitedProjection);  // the reference matters
+  }
+}
+
+// Independent of the FFT path: the band-limited Gaussian is the Gaussian of sigma^2 + w^2 (w the
+// window's sigma) with the same mass, whose projection analytic_projection knows exactly. An
+// oblique view, an off-grid centre and non-square pixels test the slice's geometry.
+TEST(Phantom, BandLimitedProjectionOfGaussiansIsWidenedGaussians) {
+  const Dims3 dims{61, 75, 53};
+  const Vec3 s{1.0, 0.8, 1.3};
+  const Phantom ph = gaussian_phantom(dims, s);
+  Phantom wide = ph;
+  for (Gaussian& g : wide.gaussians) {
+    double ratio = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      const double w = kWindowSigmaVoxels * s[a];
+      const double sw = std::sqrt(g.sigma[a] * g.sigma[a] + w * w);
+      ratio *= g.sigma[a] / sw;
+      g.sigma[a] = sw;
+    }
+    g.amplitude *= ratio;
+  }
+  const Mat3 r = axis_angle(Vec3{0.36, -0.48, 0.8}, 0.7);
+  const Vec3 centre{1.7, -2.2, 0.9};
+  for (const Detector& d : {Detector{70, 64, 1.1, 0.9}, Detector{41, 37, 2.0, 2.5}}) {
+    const Image bl = band_limited_projection(ph, s, r, d, centre);
+    const Image ref = analytic_projection(wide, r, d, centre);
+    const double e = test::rel_l2(bl.pixels, ref.pixels);
+    std::printf("band_limited_projection vs widened Gaussians (%g x %g pixels): rel L2 %.3g\n",
+                d.du, d.dv, e);
+    EXPECT_LT(e, 1e-6);
+  }
 }
 
 }  // namespace

@@ -119,15 +119,15 @@ TEST(ViewerCore, HandlersDoWhatTheKeysSay) {
   EXPECT_LT(max_diff(core.view(), fvr::identity3()), kTol);
   EXPECT_DOUBLE_EQ(core.zoom(), 1.0);
 
-  core.key('f');  // trilinear -> the next kind
+  core.key('f');  // kb (the default, the last kind) -> the first, nearest
   core.key('p');  // 2 -> 3
   core.key('c');  // compensation off
   core.wait_idle();
-  EXPECT_EQ(core.requested_options().filter.kind, fvr::FilterKind::hamming_sinc);
+  EXPECT_EQ(core.requested_options().filter.kind, fvr::FilterKind::nearest);
   EXPECT_DOUBLE_EQ(core.requested_options().pad, 3.0);
   EXPECT_FALSE(core.requested_options().compensate);
   const std::string d = core.renderer()->description();
-  EXPECT_NE(d.find("sinc"), std::string::npos) << d;
+  EXPECT_NE(d.find("nearest"), std::string::npos) << d;
   EXPECT_NE(d.find("pad 3"), std::string::npos) << d;
 
   // Mapping keys, checked on the transform the shader gets.

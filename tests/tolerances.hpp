@@ -47,4 +47,27 @@ constexpr double kRaycastAnalytic = 2e-2;
 // head), 1.5e-3 (tooth) with Kaiser-Bessel 6 against a 0.25-voxel ray step.
 constexpr double kFourierVsRaySumReal = 3e-2;
 
+// Issue 10, the default (kb:5, pad 2, compensated) against the converged render (kb:8, pad 3)
+// over 6 axis and 4 oblique views: measured 5e-5 to 7e-5 on real CTs and on box-filling
+// Gaussians (README, Accuracy); kb:4 reaches 1e-3, so this bound tells the widths apart.
+constexpr double kDefaultVsConverged = 1e-3;
+
+// The default against the analytic projections of box-filling Gaussians (odd, anisotropic grid):
+// the filter's share as above plus the sampled blobs' mass outside the box (~1e-5) and the
+// discrete detector's aliasing of the narrowest blobs (2.5 voxels).
+constexpr double kDefaultVsAnalyticGaussians = 2e-3;
+
+// Compensated trilinear at pad 2 on the same content: measured 5.5e-2 (9e-2 to 1.9e-1 on real
+// CTs against the converged render); the bound keeps the fast mode from getting worse unnoticed.
+constexpr double kTrilinearBoxFilling = 0.25;
+
+// Issue 10, item 6: the z sum of the band-limited volume (97 x 111 x 89, spacing 1, 0.9, 1.2)
+// against band_limited_projection on the axis view, pixels = voxels. The volume's spectrum is
+// cut at the grid's Nyquist, where the Gaussian window is 4.5e-4; the projection's grid is
+// refined until nothing is cut (window < 1e-9). That cut, plus float32 voxels, is the whole
+// difference: measured 4.7e-6 (Shepp-Logan) and 1.4e-6 (mixed ellipsoids and a Gaussian),
+// against 0.14 and 0.068 for the hard analytic projection, so a mis-scaled or shifted window
+// cannot pass.
+constexpr double kBandLimitedProjection = 2e-5;
+
 }  // namespace fvr::test::tol

@@ -16,12 +16,15 @@ enum class FilterKind {
   trilinear,      ///< tent (width 2)
   hamming_sinc,   ///< sinc(t) * (0.54 + 0.46 cos(2 pi t / width)), the seed's filter (width 5)
   cubic,          ///< cubic B-spline (width 4) with its exact prefilter folded into space
-  kaiser_bessel,  ///< I0(beta sqrt(1 - (2t/width)^2)), unit integral (width 6 by default)
+  kaiser_bessel,  ///< I0(beta sqrt(1 - (2t/width)^2)), unit integral (width 5 by default)
 };
 
+/// The default is Kaiser-Bessel of width 5 ("kb:5"): within 1e-4 (relative L2) of the
+/// converged render on real CTs at pad 2 (README, Accuracy). Trilinear is the fast mode, off by
+/// 5e-2 to 2e-1 on the same data.
 struct FilterSpec {
-  FilterKind kind = FilterKind::trilinear;
-  double width = 0.0;  ///< 0: the kind's default (1, 2, 5, 4, 6). Ignored for fixed kinds.
+  FilterKind kind = FilterKind::kaiser_bessel;
+  double width = 0.0;  ///< 0: the kind's default (1, 2, 5, 4, 5). Ignored for fixed kinds.
   double beta = 0.0;   ///< Kaiser-Bessel shape; 0: chosen from width and padding factor.
 };
 
@@ -29,7 +32,7 @@ struct FilterSpec {
 /// "kb" (or "kaiser-bessel", "kb:8", "kb:8:18.5" for width and beta). Throws on anything else.
 FilterSpec parse_filter(const std::string& text);
 
-/// A canonical name, e.g. "trilinear", "sinc:5", "kb:6".
+/// A canonical name, e.g. "trilinear", "sinc:5", "kb:5".
 std::string filter_name(const FilterSpec& f);
 
 /// All filter kinds, for tests, tables and help texts.

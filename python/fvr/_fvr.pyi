@@ -106,7 +106,7 @@ def validate_rotation(r: npt.ArrayLike, tol: float = 1e-6) -> None:
     """Raises ArgumentError unless r is orthonormal with det +1 to within tol."""
 
 def parse_filter(text: str) -> str:
-    """The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:6'); ArgumentError if unknown."""
+    """The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:5'); ArgumentError if unknown."""
 
 # ---- volumes ----------------------------------------------------------------------------------
 
@@ -237,7 +237,8 @@ class Phantom:
     def ellipsoid_count(self) -> int: ...
 
 def make_phantom(name: str, shape: Union[int, Sequence[int]], spacing: Optional[_Vec3] = None) -> Phantom:
-    """'gaussians' or 'shepp-logan', fitted to a volume of this shape (nz, ny, nx) and spacing."""
+    """'gaussians', 'gaussians-box', 'shepp-logan' or 'shepp-logan-hard' (the same ellipsoids),
+    fitted to a volume of this shape (nz, ny, nx) and spacing."""
 
 def sample_phantom(phantom: Phantom, shape: Union[int, Sequence[int]], spacing: Optional[_Vec3] = None) -> Volume:
     """The phantom sampled at the voxel centres of a grid of this shape (nz, ny, nx)."""
@@ -261,7 +262,8 @@ class Renderer:
     is converted by NumPy's astype(float32); complex, object and non-finite volumes are refused.
     The array is not modified, and the renderer keeps no reference to it.
     spacing: voxel size (x, y, z), default (1, 1, 1) for arrays.
-    filter: 'nearest', 'trilinear', 'sinc[:W]', 'cubic', 'kb[:W[:BETA]]'.
+    filter: 'nearest', 'trilinear' (the fast mode), 'sinc[:W]', 'cubic', 'kb[:W[:BETA]]';
+    default 'kb:5' (within 1e-4 of the converged render at pad 2).
     size: detector pixels, an integer or (width, height); pixel: pixel size du or (du, dv);
     centre: rotation centre in continuous voxel indices (x, y, z). Defaults as geometry.hpp.
     threads: CPU threads (0: all cores).
@@ -273,7 +275,7 @@ class Renderer:
         spacing: Optional[_Vec3] = None,
         *,
         pad: float = 2.0,
-        filter: Optional[str] = "trilinear",
+        filter: Optional[str] = "kb:5",
         compensate: bool = True,
         backend: str = "cpu",
         method: str = "fourier",
@@ -304,7 +306,7 @@ class Renderer:
         """(H, W) of one image."""
     @property
     def description(self) -> str:
-        """e.g. 'fourier/cpu trilinear pad 2 (64x64x64 -> 128x128x128, ...)'."""
+        """e.g. 'fourier/cpu kb:5 pad 2 (64x64x64 -> 128x128x128, ...)'."""
     @property
     def renders_to_device(self) -> bool:
         """Whether render(..., device='cuda') and CUDA out= work (the CUDA backend)."""

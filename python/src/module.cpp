@@ -1383,7 +1383,7 @@ std::shared_ptr<PyVolume> read_any(const std::string& path, const fvr::ReadOptio
     checked_bytes(voxel_count(dims, path), sizeof(float), "'" + path + "'");
     py::gil_scoped_release nogil;
     fvr::Phantom p = as_argument([&] { return fvr::make_phantom(ph->first, dims, {1, 1, 1}); });
-    pv->volume = fvr::sample_phantom(p, dims, {1, 1, 1});
+    pv->volume = fvr::phantom_volume(ph->first, p, dims, {1, 1, 1});  // as the CLI's
     pv->info.format = "analytic phantom";
     pv->info.component_type = "float32";
     return pv;
@@ -1638,7 +1638,7 @@ PYBIND11_MODULE(_fvr, m) {
       "r"_a, "tol"_a = 1e-6);
   def_function(
       m, "parse_filter",
-      "The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:6'); ArgumentError if\n"
+      "The canonical name of a filter ('linear' -> 'trilinear', 'kb' -> 'kb:5'); ArgumentError if\n"
       "unknown.",
       [](py::handle s) {
         return fvr::filter_name(as_argument([&] { return fvr::parse_filter(arg_str(s, "text")); }));
@@ -1952,7 +1952,8 @@ PYBIND11_MODULE(_fvr, m) {
   def_unpicklable<fvr::Phantom>(phantom);
   def_function(
       m, "make_phantom",
-      "'gaussians' or 'shepp-logan', fitted to a volume of this shape (nz, ny, nx) and spacing.",
+      "'gaussians', 'gaussians-box', 'shepp-logan' or 'shepp-logan-hard' (the same ellipsoids),\n"
+      "fitted to a volume of this shape (nz, ny, nx) and spacing.",
       [](py::handle name, py::handle shape, py::handle spacing) {
         const std::string n = arg_str(name, "name");
         const fvr::Dims3 d = arg_dims(shape, "shape");
@@ -2024,7 +2025,7 @@ PYBIND11_MODULE(_fvr, m) {
                               pixel, centre, full_period, ray_step, threads, spectrum_order);
         install<PyRenderer>(self, std::move(r), "fvr.Renderer");
       },
-      "volume"_a, "spacing"_a = py::none(), py::kw_only(), "pad"_a = 2.0, "filter"_a = "trilinear",
+      "volume"_a, "spacing"_a = py::none(), py::kw_only(), "pad"_a = 2.0, "filter"_a = "kb:5",
       "compensate"_a = true, "backend"_a = "cpu", "method"_a = "fourier", "size"_a = py::none(),
       "pixel"_a = py::none(), "centre"_a = py::none(), "full_period"_a = false, "ray_step"_a = 0.5,
       "threads"_a = 0, "spectrum_order"_a = "automatic");
@@ -2052,7 +2053,7 @@ PYBIND11_MODULE(_fvr, m) {
   def_getter<PyRenderer>(renderer, "shape", "(H, W) of one image.", [](PyRenderer& r, py::handle) {
     return py::make_tuple(r.detector().height, r.detector().width);
   });
-  def_getter<PyRenderer>(renderer, "description", "e.g. 'fourier/cpu trilinear pad 2 (...)'.",
+  def_getter<PyRenderer>(renderer, "description", "e.g. 'fourier/cpu kb:5 pad 2 (...)'.",
                          [](PyRenderer& r, py::handle) { return r.description(); });
   def_getter<PyRenderer>(renderer, "renders_to_device",
                          "Whether render(..., device='cuda') and CUDA out= work.",

@@ -201,7 +201,7 @@ def test_render_shapes_and_out(blob):
     np.testing.assert_array_equal(r.render(rot.tolist()), one)
     assert r.render(np.zeros((0, 3, 3))).shape == (0, h, w)
     assert r.times["total_ms"] >= 0 and r.memory["padded"] == (64, 56, 48)
-    assert "fourier/cpu trilinear pad 2" in r.description
+    assert "fourier/cpu kb:5 pad 2" in r.description
     assert not r.renders_to_device
 
 

@@ -145,8 +145,10 @@ std::optional<PhantomInput> parse_phantom_input(const std::string& input) {
     p.n = v[0];
   }
   if (rest.empty())
-    throw Error("'" + input +
-                "': name the phantom, e.g. phantom:gaussians or phantom:shepp-logan:256");
+    throw Error(
+        "'" + input +
+        "': name the phantom (gaussians, gaussians-box, shepp-logan, shepp-logan-hard), e.g. "
+        "phantom:shepp-logan:256");
   p.name = rest;
   return p;
 }
@@ -234,9 +236,14 @@ LoadedInput load_input(const InputArgs& args, const RenderOptions* opt,
       h.spacing = spacing;
       on_header(h);
     }
+    // The demo's Shepp-Logan is voxelised band-limited (phantom.hpp, phantom_volume).
+    const bool band_limited = phantom_band_limited(p->name);
     in.volume = in_stage("making " + args.input + " (" + dims_text(dims) + ")",
-                         [&] { return sample_phantom(ph, dims, spacing); });
-    in.phantom = std::move(ph);
+                         [&] { return phantom_volume(p->name, ph, dims, spacing); });
+    // `phantom` promises the exact analytic projections of the volume (fvr bench compares
+    // against analytic_projection); the band-limited volume's are band_limited_projection's,
+    // so it is left unset there and the check falls back to the ray sum.
+    if (!band_limited) in.phantom = std::move(ph);
     return in;
   }
   ReadOptions ro;

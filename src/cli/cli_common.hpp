@@ -94,7 +94,7 @@ auto in_stage(const std::string& stage, F&& f) -> decltype(f()) {
 // ---- renderer options ------------------------------------------------------------------------
 
 struct RendererArgs {
-  std::string method = "fourier", backend = "cpu", filter = "trilinear";
+  std::string method = "fourier", backend = "cpu", filter = "kb:5";
   double pad = 2.0;
   bool no_compensation = false, full_period = false;
   std::string spectrum_order = "automatic";

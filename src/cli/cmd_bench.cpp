@@ -397,8 +397,10 @@ int run_bench(const BenchArgs& a) {
         << kElevation << "), batches of " << a.batch << " views (" << a.repeats << " runs)\n"
         << "rel L2: one view (azimuth " << kCheckAzimuth << ", elevation " << kCheckElevation
         << ") against "
-        << (have_input && !is_phantom_input(a.input) ? "the ray sum"
-                                                     : "the exact analytic projection")
+        << (have_input && (!is_phantom_input(a.input) ||
+                           phantom_band_limited(parse_phantom_input(a.input.input)->name))
+                ? "the ray sum"  // load_input keeps no analytic phantom for these
+                : "the exact analytic projection")
         << "\n"
         << std::flush;
   }

@@ -39,7 +39,7 @@ int run_phantom(const PhantomArgs& a) {
   Phantom ph = make_phantom(a.name, dims, spacing);
   detail::require_host_memory(float_bytes(static_cast<std::size_t>(dims[0] * dims[1] * dims[2])),
                               "the phantom (" + dims_text(dims) + ")");
-  Volume v = sample_phantom(ph, dims, spacing);
+  Volume v = phantom_volume(a.name, ph, dims, spacing);  // as phantom:NAME inputs
   write_volume(v, a.output);
   if (!a.quiet)
     std::cout << "wrote " << a.output << ": " << a.name << " phantom, " << dims_text(dims)
@@ -52,7 +52,10 @@ int run_phantom(const PhantomArgs& a) {
 Command add_phantom_command(CLI::App& parent) {
   auto a = std::make_shared<PhantomArgs>();
   CLI::App* app = parent.add_subcommand("phantom", "Write an analytic phantom as a volume file");
-  app->add_option("NAME", a->name, "gaussians or shepp-logan")->required();
+  app->add_option(
+         "NAME", a->name,
+         "gaussians, gaussians-box, shepp-logan (band-limited) or shepp-logan-hard")
+      ->required();
   app->add_option("-o,--output", a->output,
                   "volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .raw)")
       ->type_name("OUT")

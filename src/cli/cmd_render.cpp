@@ -328,8 +328,9 @@ Command add_render_command(CLI::App& parent) {
   a->input.input = "phantom:shepp-logan:128";
   app->footer(
       "\nINPUT: a volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff .vtk .vti), a DICOM\n"
-      "folder, headerless raw with --raw-dims, or phantom:NAME[:N] (gaussians, shepp-logan;\n"
-      "N voxels per side, default 128). Default: phantom:shepp-logan:128.\n"
+      "folder, headerless raw with --raw-dims, or phantom:NAME[:N] (gaussians, gaussians-box,\n"
+      "shepp-logan (band-limited), shepp-logan-hard (point-sampled edges); N voxels per side,\n"
+      "default 128). Default: phantom:shepp-logan:128.\n"
       "Views are rendered in the order given; with none, --view 30,20.\n"
       "OUT by extension: .png (mapped to 8 or 16 bits; several views make OUT_000.png, ... or\n"
       "fill a {} or %d in OUT) or .nrrd .nhdr .mha .mhd .tif .tiff (float32 line integrals;\n"

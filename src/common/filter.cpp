@@ -17,7 +17,7 @@ double default_width(FilterKind k) {
     case FilterKind::trilinear: return 2;
     case FilterKind::hamming_sinc: return 5;
     case FilterKind::cubic: return 4;
-    case FilterKind::kaiser_bessel: return 6;
+    case FilterKind::kaiser_bessel: return 5;
   }
   return 2;
 }

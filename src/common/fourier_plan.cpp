@@ -136,6 +136,14 @@ math::SliceGeometry make_slice_geometry(const FourierPlan& plan, const Mat3& r) 
     G.a0[i] = static_cast<float>(r[3 * i + 0] * ext / (plan.mu * d.du));
     G.a1[i] = static_cast<float>(r[3 * i + 1] * ext / (plan.mv * d.dv));
     G.band[i] = static_cast<float>(plan.padded[i] / 2);
+    // The band-edge twin (slice_math.hpp, band_edge_weight): with the ray perpendicular to
+    // axis i the slice holds both g_i = +P_i/2 and -P_i/2; they are one 2D DFT sample when the
+    // twin's offset (mu du u_i / s_i, mv dv v_i / s_i) is a multiple of (mu, mv).
+    const double ray = r[3 * i + 2];
+    auto integer = [](double x) { return std::fabs(x - std::round(x)) < 1e-6; };
+    const bool same_bin = integer(r[3 * i + 0] * d.du / plan.spacing[i]) &&
+                          integer(r[3 * i + 1] * d.dv / plan.spacing[i]);
+    G.edge[i] = (std::fabs(ray) < 1e-7 && !same_bin) ? 0.5f : 1.0f;
   }
   G.mu = plan.mu;
   G.mv = plan.mv;

@@ -57,6 +57,10 @@ struct SliceGeometry {
   float a0[3] = {0, 0, 0};
   float a1[3] = {0, 0, 0};
   float band[3] = {0, 0, 0};  // |g_i| <= band_i = P_i / 2, else the sample is zero
+  // Weight of a sample on the band edge |g_i| = band_i (see band_edge_weight): 0.5 where the
+  // view plane contains axis i and the edge's periodic twin g_i -/+ P_i is another sample of
+  // the slice; 1 elsewhere.
+  float edge[3] = {1, 1, 1};
   int mu = 0, mv = 0;         // inverse 2D FFT size (even)
   float phase_u = 0, phase_v = 0;  // sub-voxel centre: multiply by e^{2 pi i (p pu + q pv)}
   bool shifted = false;
@@ -207,6 +211,34 @@ FVR_HD cf32 interpolate_spectrum(const cf32* spec, const SpectrumLayout& L, cons
   return interpolate_spectrum_n<0, false>(spec, L, f, gx, gy, gz);
 }
 
+// Samples within this many grid steps of the band edge count as on it: the float geometry puts
+// an exact edge sample (an axis view) up to ~1e-4 steps off.
+constexpr float kBandEdgeTolerance = 1e-3f;
+
+// The weight of the sample at grid coordinates g: 0 outside the band |g_i| <= P_i / 2; on the
+// edge |g_i| = P_i / 2 the product of G.edge over those axes, else 1.
+//
+// Why: for even P the Nyquist planes g_i = +P_i/2 and -P_i/2 are one plane of the periodic
+// spectrum. Where the view plane contains axis i (an axis view, a rotation about axis i),
+// the slice meets that plane twice, at g and at its twin g -/+ P_i e_i. If the twin is the same
+// sample of the 2D DFT (du u_i / s_i and dv v_i / s_i integers) it is counted once, as it
+// should be; otherwise both samples carry the one Nyquist coefficient, and full weight on both
+// counts it twice: half each is the symmetric split of a real signal's Nyquist term. Measured
+// on axis views with pixels of half a voxel, at the voxel positions against the direct sum of
+// random voxels: 1.2e-2 to 1.6e-2 relative L2 before, 6e-7 after (test_accuracy.cpp, BandEdge).
+// The tolerance is harmless: twins lie symmetrically about the edge, so either both are taken
+// at half weight or one at full weight.
+FVR_HD float band_edge_weight(const SliceGeometry& G, float gx, float gy, float gz) {
+  const float d[3] = {fabsf(gx) - G.band[0], fabsf(gy) - G.band[1], fabsf(gz) - G.band[2]};
+  float w = 1.0f;
+  FVR_UNROLL
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] > kBandEdgeTolerance) return 0.0f;
+    if (d[i] >= -kBandEdgeTolerance) w *= G.edge[i];
+  }
+  return w;
+}
+
 // One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
 // kTaps and kBricked as for interpolate_spectrum_n().
 template <int kTaps, bool kBricked = false>
@@ -216,7 +248,8 @@ FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const Filt
   float gx = fp * G.a0[0] + fq * G.a1[0];
   float gy = fp * G.a0[1] + fq * G.a1[1];
   float gz = fp * G.a0[2] + fq * G.a1[2];
-  if (fabsf(gx) > G.band[0] || fabsf(gy) > G.band[1] || fabsf(gz) > G.band[2]) return {0.f, 0.f};
+  const float edge = band_edge_weight(G, gx, gy, gz);
+  if (edge == 0.f) return {0.f, 0.f};
   cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, gx, gy, gz);
   if (G.shifted) {
     // e^{2 pi i phi}, phi reduced to [-0.5, 0.5) first so fp32 keeps its precision.
@@ -225,7 +258,8 @@ FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const Filt
     float s = sinf(6.28318530717959f * phi), c = cosf(6.28318530717959f * phi);
     v = {v.re * c - v.im * s, v.re * s + v.im * c};
   }
-  return {v.re * G.scale, v.im * G.scale};
+  const float s = G.scale * edge;
+  return {v.re * s, v.im * s};
 }
 
 FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,

@@ -101,6 +101,7 @@ const void* slice_kernel_function(const FilterParams& f, bool b) {
       return fn<FilterKind::hamming_sinc, 0>(b);
     case FilterKind::kaiser_bessel:
       if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b);
+      if (f.taps == 5) return fn<FilterKind::kaiser_bessel, 5>(b);  // the default filter
       if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b);
       if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b);
       return fn<FilterKind::kaiser_bessel, 0>(b);

@@ -152,6 +152,22 @@ constexpr double kMinSigmaVoxels = 2.5;
 constexpr double kPreferredReach = 5.0;
 constexpr double kRequiredReach = 4.0;
 
+// The box-filling set: offsets and sigmas in units of each axis's half extent (centre to the
+// outermost voxel centre); offsets are pulled in where needed so that centre +- kBoxReach sigma
+// stays inside. Asymmetric, distinct amplitudes, as above.
+constexpr GaussianSpec kBoxGaussianSet[] = {
+    {{0.00, 0.02, -0.03}, {0.20, 0.18, 0.21}, 0.50},  // body
+    {{0.72, 0.66, -0.62}, {0.06, 0.07, 0.06}, 0.90},  // corners
+    {{-0.64, -0.62, -0.66}, {0.07, 0.07, 0.07}, 1.20},
+    {{0.42, 0.30, 0.76}, {0.08, 0.08, 0.05}, 1.10},
+    {{-0.76, 0.10, 0.70}, {0.05, 0.10, 0.06}, 0.70},  // faces
+    {{0.10, -0.74, 0.05}, {0.12, 0.05, 0.12}, 1.00},
+    {{0.78, -0.20, 0.30}, {0.04, 0.12, 0.09}, 0.60},
+    {{-0.30, 0.80, -0.20}, {0.09, 0.04, 0.10}, 0.80},
+    {{0.20, 0.10, -0.80}, {0.10, 0.12, 0.04}, 0.65},
+};
+constexpr double kBoxReach = 4.5;
+
 // ---- the Shepp-Logan table ----------------------------------------------------------------
 
 // Kak & Slaney's 3D head (Principles of Computerized Tomographic Imaging, p. 102) in [-1, 1]^3,
@@ -265,6 +281,32 @@ Phantom gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
   return ph;
 }
 
+Phantom box_gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
+  check_grid(dims, spacing, "box gaussian phantom");
+  Vec3 half{};
+  for (int a = 0; a < 3; ++a) {
+    const std::int64_t c = dims[a] / 2;
+    half[a] = static_cast<double>(std::min(c, dims[a] - 1 - c)) * spacing[a];
+  }
+  Phantom ph;
+  for (const GaussianSpec& spec : kBoxGaussianSet) {
+    Gaussian g;
+    for (int a = 0; a < 3; ++a) {
+      g.sigma[a] = std::max(spec.sigma[a] * half[a], kMinSigmaVoxels * spacing[a]);
+      const double room = half[a] - kBoxReach * g.sigma[a];
+      if (room < 0.0)
+        throw Error("box gaussian phantom: the volume is too small (" +
+                    describe_grid(dims, spacing) +
+                    "); it needs at least 24 voxels along each axis (4.5 sigma of Gaussians 2.5 "
+                    "voxels wide on either side of the centre)");
+      g.centre[a] = std::clamp(spec.offset[a] * half[a], -room, room);
+    }
+    g.amplitude = spec.amplitude;
+    ph.gaussians.push_back(g);
+  }
+  return ph;
+}
+
 Phantom shepp_logan_phantom(const Dims3& dims, const Vec3& spacing) {
   check_grid(dims, spacing, "shepp-logan phantom");
   Vec3 s{};
@@ -276,8 +318,24 @@ Phantom shepp_logan_phantom(const Dims3& dims, const Vec3& spacing) {
 
 Phantom make_phantom(const std::string& name, const Dims3& dims, const Vec3& spacing) {
   if (name == "gaussians") return gaussian_phantom(dims, spacing);
-  if (name == "shepp-logan" || name == "shepp_logan") return shepp_logan_phantom(dims, spacing);
-  throw Error("unknown phantom '" + name + "'; valid names: gaussians, shepp-logan");
+  if (name == "gaussians-box" || name == "gaussians_box") return box_gaussian_phantom(dims, spacing);
+  // The same ellipsoids under both names; callers voxelise "shepp-logan" band-limited
+  // (sample_phantom_band_limited) and "shepp-logan-hard" point-sampled (sample_phantom).
+  if (name == "shepp-logan" || name == "shepp_logan" || name == "shepp-logan-hard" ||
+      name == "shepp_logan_hard")
+    return shepp_logan_phantom(dims, spacing);
+  throw Error("unknown phantom '" + name +
+              "'; valid names: gaussians, gaussians-box, shepp-logan, shepp-logan-hard");
+}
+
+bool phantom_band_limited(const std::string& name) {
+  return name == "shepp-logan" || name == "shepp_logan";
+}
+
+Volume phantom_volume(const std::string& name, const Phantom& ph, const Dims3& dims,
+                      const Vec3& spacing) {
+  return phantom_band_limited(name) ? sample_phantom_band_limited(ph, dims, spacing)
+                                    : sample_phantom(ph, dims, spacing);
 }
 
 Volume sample_phantom(const Phantom& ph, const Dims3& dims, const Vec3& spacing) {
