@@ -2,6 +2,8 @@
 // kernels' basic properties.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "common/filter_math.hpp"
 #include "fvr/error.hpp"
 #include "fvr/filter.hpp"
@@ -44,6 +46,47 @@ TEST(Filter, TapsCoverTheSupport) {
   }
 }
 
+// The tap polynomials (filter_math.hpp, KernelPolynomials) against the kernel in double: every
+// integer-width filter gets a fit, within the fit's tolerance of the kernel's peak at any offset,
+// with the same first tap as first_tap(); non-integer widths get none (the direct path).
+TEST(Filter, TapPolynomialsMatchTheKernel) {
+  std::vector<FilterSpec> specs = {{FilterKind::nearest}, {FilterKind::trilinear},
+                                   {FilterKind::hamming_sinc}, {FilterKind::hamming_sinc, 7},
+                                   {FilterKind::cubic}};
+  for (double w : {2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 12.0, 16.0})
+    specs.push_back({FilterKind::kaiser_bessel, w});
+  for (const FilterSpec& spec : specs) {
+    for (double pad : {1.25, 2.0, 3.0}) {
+      const FilterParams f = resolve_filter(spec, pad);
+      const math::KernelPolynomials K = math::make_kernel_polynomials(f);
+      ASSERT_EQ(K.taps, f.taps) << filter_name(spec) << " pad " << pad;
+      if (pad == 2.0) std::printf("%s: degree %d\n", filter_name(spec).c_str(), K.degree);
+      double peak = 0;
+      for (double t = -0.5 * f.width; t <= 0.5 * f.width; t += 1e-3)
+        peak = std::max(peak, math::kernel_weight_d(f, t));
+      double worst = 0;
+      float w[math::kMaxKernelTaps];
+      for (float g = -40.0f; g < 40.0f; g += 0.01237f) {
+        const int j0 = math::kernel_polynomial_weights<0>(K, f.width, g, w);
+        ASSERT_EQ(j0, math::first_tap(g, f.width)) << filter_name(spec) << " g=" << g;
+        for (int t = 0; t < f.taps; ++t) {
+          const double ref = math::kernel_weight_d(f, static_cast<double>(g) - (j0 + t));
+          // Offsets exactly on the truncation (|d| = w/2) have weight 0 by definition and the
+          // kernel's one-sided limit in the polynomial: both are right for a measure-zero set.
+          if (std::fabs(std::fabs(static_cast<double>(g) - (j0 + t)) - 0.5 * f.width) < 1e-6) continue;
+          worst = std::max(worst, std::fabs(w[t] - ref));
+        }
+      }
+      // The fit's bound holds at its check points; between them and with the offset itself
+      // rounded to float (an ulp of x moves a weight by up to ~2e-7), twice that.
+      EXPECT_LE(worst, 2 * math::kKernelFitTolerance * peak)
+          << filter_name(spec) << " pad " << pad << " degree " << K.degree;
+    }
+  }
+  EXPECT_EQ(math::make_kernel_polynomials(resolve_filter({FilterKind::kaiser_bessel, 5.5}, 2.0)).taps,
+            0);
+}
+
 TEST(Filter, ParsingAndNames) {
   EXPECT_EQ(parse_filter("linear").kind, FilterKind::trilinear);
   EXPECT_EQ(parse_filter("Hamming:7").width, 7.0);
@@ -56,7 +99,7 @@ TEST(Filter, ParsingAndNames) {
   EXPECT_THROW(parse_filter("kb:1"), Error);
   EXPECT_THROW(parse_filter("kb:x"), Error);
   EXPECT_THROW(parse_filter("nearest:3"), Error);
-  // Beatty's beta for width 6 at twofold oversampling.
+  // Beatty's beta for the default width (5) at twofold oversampling.
   EXPECT_NEAR(resolve_filter(parse_filter("kb"), 2.0).beta, 11.4410, 1e-3);  // width 5
 }
 

@@ -295,9 +295,15 @@ TEST(SliceLookup, BrickedOrderMatchesLinear) {
       }
   for (int h : hits) ASSERT_EQ(h, 1);
   // Fixed tap counts, as the backends instantiate them (kTaps = 0 would unroll 16^3 bodies).
+  // And with the tap polynomials (KernelPolynomials, the CPU's weights): the same in both orders,
+  // and the direct weights' value to the float Bessel approximation's error (2e-6 per weight,
+  // Filter.FloatKernelsMatchDoubleKernels) over the taps.
+  double worst_poly = 0;
   auto check = [&]<int kTaps>(const char* name, std::integral_constant<int, kTaps>) {
     const FilterParams f = resolve_filter(parse_filter(name), 2.0);
     ASSERT_EQ(f.taps, kTaps) << name;
+    const math::KernelPolynomials K = math::make_kernel_polynomials(f);
+    ASSERT_EQ(K.taps, kTaps) << name;
     for (int i = 0; i < 500; ++i) {
       // Inside the band and across its edges, where taps wrap around.
       const float gx = 7.f * u(rng), gy = 5.f * u(rng), gz = 6.f * u(rng);
@@ -307,12 +313,25 @@ TEST(SliceLookup, BrickedOrderMatchesLinear) {
           math::interpolate_spectrum_n<kTaps, true>(bricked.data(), L, f, gx, gy, gz);
       ASSERT_EQ(a.re, b.re) << name << " at " << gx << "," << gy << "," << gz;
       ASSERT_EQ(a.im, b.im) << name;
+      const math::cf32 pa =
+          math::interpolate_spectrum_n<kTaps, false>(linear.data(), L, f, gx, gy, gz, &K);
+      const math::cf32 pb =
+          math::interpolate_spectrum_n<kTaps, true>(bricked.data(), L, f, gx, gy, gz, &K);
+      ASSERT_EQ(pa.re, pb.re) << name;
+      ASSERT_EQ(pa.im, pb.im) << name;
+      worst_poly = std::max({worst_poly, static_cast<double>(std::fabs(pa.re - a.re)),
+                             static_cast<double>(std::fabs(pa.im - a.im))});
+      EXPECT_LE(std::fabs(pa.re - a.re), test::tol::kTapPolynomialsVsDirect) << name;
+      EXPECT_LE(std::fabs(pa.im - a.im), test::tol::kTapPolynomialsVsDirect) << name;
     }
   };
   check("nearest", std::integral_constant<int, 1>{});
   check("trilinear", std::integral_constant<int, 2>{});
   check("cubic", std::integral_constant<int, 4>{});
+  check("kb:5", std::integral_constant<int, 5>{});
   check("kb:6", std::integral_constant<int, 6>{});
+  check("sinc:7", std::integral_constant<int, 7>{});
+  std::printf("tap polynomials vs direct weights: worst %.2e (values of order 1)\n", worst_poly);
 }
 
 TEST(FourierCpu, BadInputsGetClearErrors) {

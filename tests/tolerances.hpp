@@ -47,6 +47,12 @@ constexpr double kRaycastAnalytic = 2e-2;
 // head), 1.5e-3 (tooth) with Kaiser-Bessel 6 against a 0.25-voxel ray step.
 constexpr double kFourierVsRaySumReal = 3e-2;
 
+// Issue 10: a filtered spectrum value (random spectrum in [-1, 1], up to 343 taps) with the tap
+// polynomials against the direct float kernel: the direct path's Bessel approximation is off by
+// up to 2e-6 per weight (Filter.FloatKernelsMatchDoubleKernels), the fit by 3e-7 of the peak.
+// Measured 6e-7.
+constexpr double kTapPolynomialsVsDirect = 5e-6;
+
 // Issue 10, the default (kb:5, pad 2, compensated) against the converged render (kb:8, pad 3)
 // over 6 axis and 4 oblique views: measured 5e-5 to 7e-5 on real CTs and on box-filling
 // Gaussians (README, Accuracy); kb:4 reaches 1e-3, so this bound tells the widths apart.

@@ -6,6 +6,7 @@
 #include <optional>
 #include <sstream>
 
+#include "common/filter_math.hpp"
 #include "fvr/error.hpp"
 
 namespace fvr {
@@ -133,5 +134,64 @@ FilterParams resolve_filter(const FilterSpec& f, double pad) {
   }
   return p;
 }
+
+namespace math {
+
+KernelPolynomials make_kernel_polynomials(const FilterParams& f) {
+  KernelPolynomials K;
+  const int taps = f.taps;
+  if (taps < 1 || taps > kMaxKernelTaps || static_cast<double>(taps) != static_cast<double>(f.width))
+    return K;
+  const double half = 0.5 * f.width;
+  // Tap t's weight as a function of x = 2 s - 1 in (-1, 1); kernel_weight_d is 0 at |d| = w/2
+  // exactly, the nodes below never touch the ends.
+  auto weight = [&](int t, double x) { return kernel_weight_d(f, 0.5 * (x + 1.0) + half - 1.0 - t); };
+  double peak = 0.0;
+  for (int i = 0; i <= 2000; ++i) peak = std::max(peak, std::fabs(kernel_weight_d(f, -half + f.width * i / 2000.0)));
+  for (int n = 0; n <= kMaxKernelDegree; ++n) {
+    // Chebyshev interpolation at the n + 1 Chebyshev points, then the monomial coefficients.
+    double cheb[kMaxKernelDegree + 1][kMaxKernelTaps] = {};
+    for (int t = 0; t < taps; ++t) {
+      for (int k = 0; k <= n; ++k) {
+        double sum = 0.0;
+        for (int j = 0; j <= n; ++j) {
+          const double theta = kPi * (j + 0.5) / (n + 1);
+          sum += weight(t, std::cos(theta)) * std::cos(k * theta);
+        }
+        cheb[k][t] = sum * (k == 0 ? 1.0 : 2.0) / (n + 1);
+      }
+    }
+    // T_k as monomials: T_0 = 1, T_1 = x, T_{k+1} = 2x T_k - T_{k-1}.
+    double T[kMaxKernelDegree + 1][kMaxKernelDegree + 1] = {};
+    T[0][0] = 1.0;
+    if (n >= 1) T[1][1] = 1.0;
+    for (int k = 1; k < n; ++k)
+      for (int m = 0; m <= k + 1; ++m)
+        T[k + 1][m] = (m > 0 ? 2.0 * T[k][m - 1] : 0.0) - T[k - 1][m];
+    KernelPolynomials cand;
+    cand.taps = taps;
+    cand.degree = n;
+    for (int t = 0; t < taps; ++t)
+      for (int m = 0; m <= n; ++m) {
+        double a = 0.0;
+        for (int k = m; k <= n; ++k) a += cheb[k][t] * T[k][m];
+        cand.c[t][n - m] = static_cast<float>(a);  // highest power first
+      }
+    // The float coefficients, evaluated in float as the slice loops do (Horner), against the
+    // kernel in double.
+    double worst = 0.0;
+    for (int t = 0; t < taps && worst <= kKernelFitTolerance * peak; ++t)
+      for (int i = 1; i < 1000; ++i) {
+        const float x = static_cast<float>(-1.0 + 2.0 * i / 1000.0);
+        float v = cand.c[t][0];
+        for (int k = 1; k <= n; ++k) v = v * x + cand.c[t][k];
+        worst = std::max(worst, std::fabs(static_cast<double>(v) - weight(t, x)));
+      }
+    if (worst <= kKernelFitTolerance * peak) return cand;
+  }
+  return K;
+}
+
+}  // namespace math
 
 }  // namespace fvr

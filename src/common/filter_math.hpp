@@ -75,6 +75,42 @@ FVR_HD int floor_int(float x) {
 // first .. first + taps - 1 with taps = ceil(width); they cover every j with |g - j| < width/2.
 FVR_HD int first_tap(float g, float width) { return floor_int(g - 0.5f * width) + 1; }
 
+// ---- the weights of all taps at once, as polynomials of the sample's offset -------------------
+//
+// With integer width w (taps = w), the taps of a sample at g sit at offsets
+// d_t = g - (first_tap + t) = s + w/2 - 1 - t, s = (g - w/2) - floor(g - w/2) in [0, 1): each
+// tap's weight is a fixed smooth function of s on [0, 1) (every kernel here is one analytic
+// piece there: the B-splines' knots and the truncation at |d| = w/2 fall on the ends). Fitted
+// once per filter as polynomials in x = 2 s - 1 (FINUFFT evaluates its kernel the same way), the
+// weights cost `taps` Horner chains instead of 3 * taps Bessel functions (an exp and a square
+// root each) per sample. Fitted in double to 3e-7 of the kernel's peak (make_kernel_polynomials).
+constexpr int kMaxKernelDegree = 15;
+constexpr int kMaxKernelTaps = 16;
+
+struct KernelPolynomials {
+  int taps = 0;    // 0: not available (non-integer width, or no fit reached the tolerance)
+  int degree = 0;  // coefficients c[t][0 .. degree], highest power first
+  float c[kMaxKernelTaps][kMaxKernelDegree + 1] = {};
+};
+
+// Weights w[0 .. taps) of the sample at g, and its first tap. K.taps must equal kTaps (or
+// f.taps when kTaps = 0).
+template <int kTaps>
+FVR_HD int kernel_polynomial_weights(const KernelPolynomials& K, float width, float g, float* w) {
+  const int taps = kTaps > 0 ? kTaps : K.taps;
+  const int first = first_tap(g, width);
+  // x = 2 s - 1 = 2 d_0 - (w - 1), from the first tap's offset d_0 = g - first, which float
+  // computes exactly (as the direct weights' offsets are); g - w/2 would round at |g| ~ 1e2.
+  const float x = 2.0f * (g - static_cast<float>(first)) - (width - 1.0f);
+  FVR_UNROLL
+  for (int t = 0; t < taps; ++t) w[t] = K.c[t][0];
+  for (int k = 1; k <= K.degree; ++k) {
+    FVR_UNROLL
+    for (int t = 0; t < taps; ++t) w[t] = w[t] * x + K.c[t][k];
+  }
+  return first;
+}
+
 // Host-side, double precision: the continuous Fourier transform H(x) = int h(t) e^{-2 pi i x t} dt
 // of each kernel (real and even). Closed forms where they exist, else Simpson's rule.
 inline double sinc_pi(double x) {
@@ -156,5 +192,12 @@ inline double spatial_weight(const FilterParams& f, double x, bool compensate) {
   if (f.kind == FilterKind::cubic) return 3.0 / (2.0 + std::cos(2 * kPi * x));
   return 1.0;
 }
+
+// The polynomials of every tap of filter f (resolved), or taps = 0 where the width is not an
+// integer or no degree up to kMaxKernelDegree meets kKernelFitTolerance (filter.cpp). Host only.
+// Of the kernel's peak, with float coefficients evaluated in float: a few ulps of the peak (the
+// float Horner's own rounding is ~1e-7), ten times below the direct path's float Bessel (2e-6).
+constexpr double kKernelFitTolerance = 3e-7;
+KernelPolynomials make_kernel_polynomials(const FilterParams& f);
 
 }  // namespace fvr::math

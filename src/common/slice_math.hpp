@@ -126,21 +126,30 @@ FVR_HD cf32 spectrum_at(const cf32* spec, const SpectrumLayout& L, int a, int b,
 constexpr int kMaxTaps = 16;
 
 // The filtered value of the spectrum at grid coordinates g (generic over the filter; the
-// weights come from kernel_weight()). kTaps > 0 fixes the tap count at compile time (it must
-// equal f.taps) so that the weights stay in registers on the GPU; kTaps = 0 reads f.taps. Both
-// do the same operations in the same order, in either memory order (kBricked).
+// weights come from kernel_weight(), or from the tap polynomials K where given: see
+// KernelPolynomials, within 3e-7 of the kernel's peak). kTaps > 0 fixes the tap count at compile
+// time (it must equal f.taps) so that the weights stay in registers on the GPU; kTaps = 0 reads
+// f.taps. Both do the same operations in the same order, in either memory order (kBricked).
 template <int kTaps, bool kBricked = false>
 FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
-                                   const FilterParams& f, float gx, float gy, float gz) {
+                                   const FilterParams& f, float gx, float gy, float gz,
+                                   const KernelPolynomials* K = nullptr) {
   constexpr int kSize = kTaps > 0 ? kTaps : kMaxTaps;
   const int taps = kTaps > 0 ? kTaps : f.taps;
   float wx[kSize], wy[kSize], wz[kSize];
-  int x0 = first_tap(gx, f.width), y0 = first_tap(gy, f.width), z0 = first_tap(gz, f.width);
-  FVR_UNROLL
-  for (int t = 0; t < taps; ++t) {
-    wx[t] = kernel_weight(f.kind, f.width, f.beta, gx - static_cast<float>(x0 + t));
-    wy[t] = kernel_weight(f.kind, f.width, f.beta, gy - static_cast<float>(y0 + t));
-    wz[t] = kernel_weight(f.kind, f.width, f.beta, gz - static_cast<float>(z0 + t));
+  int x0, y0, z0;
+  if (K) {
+    x0 = kernel_polynomial_weights<kTaps>(*K, f.width, gx, wx);
+    y0 = kernel_polynomial_weights<kTaps>(*K, f.width, gy, wy);
+    z0 = kernel_polynomial_weights<kTaps>(*K, f.width, gz, wz);
+  } else {
+    x0 = first_tap(gx, f.width), y0 = first_tap(gy, f.width), z0 = first_tap(gz, f.width);
+    FVR_UNROLL
+    for (int t = 0; t < taps; ++t) {
+      wx[t] = kernel_weight(f.kind, f.width, f.beta, gx - static_cast<float>(x0 + t));
+      wy[t] = kernel_weight(f.kind, f.width, f.beta, gy - static_cast<float>(y0 + t));
+      wz[t] = kernel_weight(f.kind, f.width, f.beta, gz - static_cast<float>(z0 + t));
+    }
   }
   float re = 0.f, im = 0.f;
   // Fast path, nearly every sample: no tap wraps around the periodic edges and the x taps lie
@@ -240,17 +249,18 @@ FVR_HD float band_edge_weight(const SliceGeometry& G, float gx, float gy, float 
 }
 
 // One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
-// kTaps and kBricked as for interpolate_spectrum_n().
+// kTaps, kBricked and K as for interpolate_spectrum_n().
 template <int kTaps, bool kBricked = false>
 FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
-                           const SliceGeometry& G, int p, int q_centred) {
+                           const SliceGeometry& G, int p, int q_centred,
+                           const KernelPolynomials* K = nullptr) {
   float fp = static_cast<float>(p), fq = static_cast<float>(q_centred);
   float gx = fp * G.a0[0] + fq * G.a1[0];
   float gy = fp * G.a0[1] + fq * G.a1[1];
   float gz = fp * G.a0[2] + fq * G.a1[2];
   const float edge = band_edge_weight(G, gx, gy, gz);
   if (edge == 0.f) return {0.f, 0.f};
-  cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, gx, gy, gz);
+  cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, gx, gy, gz, K);
   if (G.shifted) {
     // e^{2 pi i phi}, phi reduced to [-0.5, 0.5) first so fp32 keeps its precision.
     float phi = fp * G.phase_u + fq * G.phase_v;

@@ -258,11 +258,12 @@ class FourierCpu final : public Renderer {
     auto* out = reinterpret_cast<math::cf32*>(slice);
     const math::SpectrumLayout L = layout_;
     const FilterParams f = plan_.filter;
+    const math::KernelPolynomials* K = weights_.taps > 0 ? &weights_ : nullptr;
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
     for (int q = 0; q < mv; ++q) {
       int qc = q < mv / 2 ? q : q - mv;
       math::cf32* dst = out + static_cast<std::size_t>(q) * hu;
-      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample_n<kTaps>(spec_, L, f, g, p, qc);
+      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample_n<kTaps>(spec_, L, f, g, p, qc, K);
     }
   }
 
@@ -283,6 +284,9 @@ class FourierCpu final : public Renderer {
   }
 
   FourierPlan plan_;
+  // The filter's tap polynomials (filter_math.hpp): they made a kb:5 slice 3x faster at 128^3
+  // and 2.2x at 256^3 than 15 Bessel functions per sample (bench/RESULTS.md).
+  math::KernelPolynomials weights_ = math::make_kernel_polynomials(plan_.filter);
   int threads_;
   math::SpectrumLayout layout_{};
   MemoryPlan memory_{};

@@ -1,6 +1,7 @@
 // Per-view kernels: the filtered central slice over the half plane (math::slice_sample_n, with
 // the filter kind and tap count fixed at compile time so the weights stay in registers) and the
-// crop of the inverse-FFT image to the detector.
+// crop of the inverse-FFT image to the detector. The weights are evaluated directly here
+// (kernel_weight); the CPU's tap polynomials (KernelPolynomials) are not yet measured on a GPU.
 #include <algorithm>
 
 #include "cuda/cuda_check.cuh"
