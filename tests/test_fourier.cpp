@@ -271,6 +271,28 @@ TEST(FourierCpu, AgreesWithRaySumOnRealVolumes) {
   }
 }
 
+// The slice loop built for AVX2 + FMA (fourier_cpu.cpp) against the x86-64 baseline build of the
+// same shared math (FVR_CPU_SIMD=0), on random data, for the fixed tap counts and the run-time one.
+TEST(FourierCpu, SimdSliceLoopEqualsTheBaseline) {
+  const Volume v = random_volume({37, 30, 41}, {1.0, 1.2, 0.9}, 3);
+  for (const char* name : {"trilinear", "cubic", "kb:5", "kb:6", "kb:8", "sinc:7"}) {
+    RenderOptions o;
+    o.filter = parse_filter(name);
+    ::unsetenv("FVR_CPU_SIMD");
+    auto simd = make_renderer(v, o);
+    if (simd->description().find("avx2") == std::string::npos)
+      GTEST_SKIP() << "this CPU has no AVX2 + FMA: " << simd->description();
+    ::setenv("FVR_CPU_SIMD", "0", 1);
+    auto base = make_renderer(v, o);
+    ::unsetenv("FVR_CPU_SIMD");
+    EXPECT_EQ(base->description().find("avx2"), std::string::npos) << base->description();
+    for (const Mat3& view : oblique_views()) {
+      const double e = test::rel_l2(simd->render(view).pixels, base->render(view).pixels);
+      EXPECT_LE(e, test::tol::kSimdVsBaseline) << name;
+    }
+  }
+}
+
 // The two memory orders of the spectrum (slice_math.hpp): the bricked offsets are a
 // permutation of the padded linear storage, and every filtered lookup reads the same values in
 // the same order from either, on both the fast and the wrap-around paths.

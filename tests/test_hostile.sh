@@ -196,14 +196,17 @@ else
   ok "SIGTERM during a PNG series leaves nothing"
 fi
 
-# Two renders of one series at once: the folder holds one whole set, never a mixture.
+# Two renders of one series at once: the folder holds one whole set, never a mixture. The files
+# are compared byte for byte with a render made alone, so the phantom is the point-sampled one:
+# FFTW_MEASURE may plan the inverse FFT differently under load, and the smooth band-limited
+# phantom's PNGs then differ in the odd grey level (rounding), while its flat regions do not.
 rm -rf out ref_a ref_b
 mkdir out ref_a ref_b
-"$FVR" render phantom:shepp-logan:48 --turntable 40 --elevation 10 --size 48 -q -o ref_a/s.png
-"$FVR" render phantom:shepp-logan:48 --turntable 40 --elevation 50 --size 48 -q -o ref_b/s.png
-"$FVR" render phantom:shepp-logan:48 --turntable 40 --elevation 10 --size 48 -q -o out/s.png &
+"$FVR" render phantom:shepp-logan-hard:48 --turntable 40 --elevation 10 --size 48 -q -o ref_a/s.png
+"$FVR" render phantom:shepp-logan-hard:48 --turntable 40 --elevation 50 --size 48 -q -o ref_b/s.png
+"$FVR" render phantom:shepp-logan-hard:48 --turntable 40 --elevation 10 --size 48 -q -o out/s.png &
 p1=$!
-"$FVR" render phantom:shepp-logan:48 --turntable 40 --elevation 50 --size 48 -q -o out/s.png &
+"$FVR" render phantom:shepp-logan-hard:48 --turntable 40 --elevation 50 --size 48 -q -o out/s.png &
 p2=$!
 wait $p1 $p2
 from_a=0

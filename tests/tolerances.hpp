@@ -53,6 +53,10 @@ constexpr double kFourierVsRaySumReal = 3e-2;
 // Measured 6e-7.
 constexpr double kTapPolynomialsVsDirect = 5e-6;
 
+// The AVX2 + FMA build of the CPU slice loop against the baseline build: the same operations,
+// with a * b + c fused (one rounding instead of two) in the AVX2 one.
+constexpr double kSimdVsBaseline = 1e-6;
+
 // Issue 10, the default (kb:5, pad 2, compensated) against the converged render (kb:8, pad 3)
 // over 6 axis and 4 oblique views: measured 5e-5 to 7e-5 on real CTs and on box-filling
 // Gaussians (README, Accuracy); kb:4 reaches 1e-3, so this bound tells the widths apart.

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include "common/fourier_plan.hpp"
@@ -41,6 +43,76 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+// ---- the slice loop, for the machine's instruction set -----------------------------------------
+//
+// One row of slice samples (math::slice_sample_n), built twice: for the x86-64 baseline (SSE2)
+// and, for the fixed tap counts, for AVX2 + FMA with every call flattened into the row loop (so
+// the shared math is compiled for that instruction set inside it, and nowhere else). The AVX2 build runs where the CPU has
+// both and FVR_CPU_SIMD is not "0"; the choice is made once per renderer. Measured on the
+// development machine (AVX-512 capable, 2 threads): see bench/RESULTS.md.
+struct SliceRow {
+  const math::cf32* spec;
+  math::SpectrumLayout layout;
+  FilterParams filter;
+  const math::KernelPolynomials* weights;
+  int hu;
+};
+using SliceRowFn = void (*)(const SliceRow&, const math::SliceGeometry&, int q, math::cf32* dst);
+
+template <int kTaps>
+void slice_row_baseline(const SliceRow& r, const math::SliceGeometry& g, int q, math::cf32* dst) {
+  for (int p = 0; p < r.hu; ++p)
+    dst[p] = math::slice_sample_n<kTaps>(r.spec, r.layout, r.filter, g, p, q, r.weights);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define FVR_CPU_AVX2 1
+template <int kTaps>
+[[gnu::flatten, gnu::target("avx2,fma")]] void slice_row_avx2(const SliceRow& r,
+                                                               const math::SliceGeometry& g, int q,
+                                                               math::cf32* dst) {
+  for (int p = 0; p < r.hu; ++p)
+    dst[p] = math::slice_sample_n<kTaps>(r.spec, r.layout, r.filter, g, p, q, r.weights);
+}
+#endif
+
+// Whether the AVX2 + FMA build of the slice loop runs here.
+bool use_avx2() {
+#ifdef FVR_CPU_AVX2
+  const char* env = std::getenv("FVR_CPU_SIMD");
+  if (env && std::string(env) == "0") return false;
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
+template <int kTaps>
+SliceRowFn slice_row_for(bool avx2) {
+#ifdef FVR_CPU_AVX2
+  // The run-time tap count (kTaps = 0) stays on the baseline: flattened, its unrolled loops
+  // would take minutes to compile, for widths nobody picks for speed.
+  if constexpr (kTaps > 0)
+    if (avx2) return &slice_row_avx2<kTaps>;
+#endif
+  (void)avx2;
+  return &slice_row_baseline<kTaps>;
+}
+
+// The common tap counts with their weights in registers; the others through the run-time count.
+SliceRowFn slice_row_function(int taps, bool avx2) {
+  switch (taps) {
+    case 1: return slice_row_for<1>(avx2);
+    case 2: return slice_row_for<2>(avx2);
+    case 4: return slice_row_for<4>(avx2);
+    case 5: return slice_row_for<5>(avx2);
+    case 6: return slice_row_for<6>(avx2);
+    case 8: return slice_row_for<8>(avx2);
+    default: return slice_row_for<0>(avx2);
+  }
+}
+
 struct SliceBuffers {
   FftwBuffer<fftwf_complex> slice;
   FftwBuffer<float> image;
@@ -63,7 +135,8 @@ class FourierCpu final : public Renderer {
     os << "fourier/cpu " << filter_name(opt.filter) << (plan_.compensate ? "" : " uncompensated")
        << " pad " << opt.pad << " (" << v.dims[0] << "x" << v.dims[1] << "x" << v.dims[2]
        << " -> " << plan_.padded[0] << "x" << plan_.padded[1] << "x" << plan_.padded[2]
-       << ", image FFT " << plan_.mu << "x" << plan_.mv << ", " << threads_ << " threads)";
+       << ", image FFT " << plan_.mu << "x" << plan_.mv << ", " << threads_ << " threads"
+       << (avx2_ ? ", avx2" : "") << ")";
     description_ = os.str();
   }
 
@@ -241,30 +314,13 @@ class FourierCpu final : public Renderer {
 
   // The half-plane slice in FFTW's c2r layout: row q (wrapped), columns p = 0..mu/2.
   void fill_slice(const math::SliceGeometry& g, fftwf_complex* slice, int threads) const {
-    switch (plan_.filter.taps) {  // the common tap counts with their weights in registers
-      case 1: return fill_slice_n<1>(g, slice, threads);
-      case 2: return fill_slice_n<2>(g, slice, threads);
-      case 4: return fill_slice_n<4>(g, slice, threads);
-      case 5: return fill_slice_n<5>(g, slice, threads);
-      case 6: return fill_slice_n<6>(g, slice, threads);
-      case 8: return fill_slice_n<8>(g, slice, threads);
-      default: return fill_slice_n<0>(g, slice, threads);
-    }
-  }
-
-  template <int kTaps>
-  void fill_slice_n(const math::SliceGeometry& g, fftwf_complex* slice, int threads) const {
     const int hu = plan_.mu / 2 + 1, mv = plan_.mv;
     auto* out = reinterpret_cast<math::cf32*>(slice);
-    const math::SpectrumLayout L = layout_;
-    const FilterParams f = plan_.filter;
-    const math::KernelPolynomials* K = weights_.taps > 0 ? &weights_ : nullptr;
+    const SliceRow row{spec_, layout_, plan_.filter, weights_.taps > 0 ? &weights_ : nullptr, hu};
+    const SliceRowFn fn = slice_row_;
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-    for (int q = 0; q < mv; ++q) {
-      int qc = q < mv / 2 ? q : q - mv;
-      math::cf32* dst = out + static_cast<std::size_t>(q) * hu;
-      for (int p = 0; p < hu; ++p) dst[p] = math::slice_sample_n<kTaps>(spec_, L, f, g, p, qc, K);
-    }
+    for (int q = 0; q < mv; ++q)
+      fn(row, g, q < mv / 2 ? q : q - mv, out + static_cast<std::size_t>(q) * hu);
   }
 
   // Detector pixel (a, b) is FFT pixel ((a - W/2) mod mu, (b - H/2) mod mv): the final
@@ -287,6 +343,8 @@ class FourierCpu final : public Renderer {
   // The filter's tap polynomials (filter_math.hpp): they made a kb:5 slice 3x faster at 128^3
   // and 2.2x at 256^3 than 15 Bessel functions per sample (bench/RESULTS.md).
   math::KernelPolynomials weights_ = math::make_kernel_polynomials(plan_.filter);
+  bool avx2_ = use_avx2();
+  SliceRowFn slice_row_ = slice_row_function(plan_.filter.taps, avx2_);
   int threads_;
   math::SpectrumLayout layout_{};
   MemoryPlan memory_{};
