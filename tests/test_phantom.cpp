@@ -701,16 +701,30 @@ TEST(Phantom, BandLimitedKeepsMass) {
   EXPECT_LT(sl_err, 1e-7);  // measured 4e-11
 }
 
+// The Shepp-Logan head on an odd, anisotropic grid, point-sampled and band-limited.
+struct SampledBothWays {
+  Dims3 dims;
+  Vec3 spacing;
+  Phantom phantom;
+  Volume hard, band_limited;
+};
+const SampledBothWays& odd_shepp_logan() {
+  static const SampledBothWays v = [] {
+    SampledBothWays out{{97, 111, 89}, {1.0, 0.9, 1.2}, {}, {}, {}};
+    out.phantom = shepp_logan_phantom(out.dims, out.spacing);
+    out.hard = sample_phantom(out.phantom, out.dims, out.spacing);
+    out.band_limited = sample_phantom_band_limited(out.phantom, out.dims, out.spacing);
+    return out;
+  }();
+  return v;
+}
+
 // Away from every edge the blur changes nothing: a Gaussian of sigma 1.25 voxels holds all but
 // 0.5 erfc(5 / sqrt 2) ~ 3e-7 of its mass within 5 sigma. What reaches further is the ringing of
 // the spectrum's cut at Nyquist (the window is 4.5e-4 there): measured 1.2e-5 at most, over
 // 563k voxels, for density steps up to 1.
 TEST(Phantom, BandLimitedMatchesPointSamplesAwayFromEdges) {
-  const Dims3 dims{97, 111, 89};
-  const Vec3 s{1.0, 0.9, 1.2};
-  const Phantom ph = shepp_logan_phantom(dims, s);
-  const Volume hard = sample_phantom(ph, dims, s);
-  const Volume bl = sample_phantom_band_limited(ph, dims, s);
+  const auto& [dims, s, ph, hard, bl] = odd_shepp_logan();
   const double reach = 5.0 * kWindowSigmaVoxels * std::max({s[0], s[1], s[2]});
   double worst = 0.0;
   std::size_t checked = 0;
@@ -738,11 +752,7 @@ TEST(Phantom, BandLimitedMatchesPointSamplesAwayFromEdges) {
 // the rows along x, y, z): hard 3.9e-2, 2.2e-2, 3.4e-2; band-limited 2.8e-7, 8.1e-9, 1.2e-7 (the
 // window is below 1.3e-2 in amplitude from 3/4 of Nyquist on).
 TEST(Phantom, BandLimitedHasLittleEnergyNearNyquist) {
-  const Dims3 dims{97, 111, 89};
-  const Vec3 s{1.0, 0.9, 1.2};
-  const Phantom ph = shepp_logan_phantom(dims, s);
-  const Volume hard = sample_phantom(ph, dims, s);
-  const Volume bl = sample_phantom_band_limited(ph, dims, s);
+  const auto& [dims, s, ph, hard, bl] = odd_shepp_logan();
   for (int axis = 0; axis < 3; ++axis) {
     const double eh = energy_near_nyquist(hard, axis), eb = energy_near_nyquist(bl, axis);
     std::printf("energy above 3/4 Nyquist along axis %d: hard %.3g, band-limited %.3g\n", axis, eh,

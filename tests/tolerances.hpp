@@ -62,14 +62,15 @@ constexpr double kSimdVsBaseline = 1e-6;
 // Gaussians (README, Accuracy); kb:4 reaches 1e-3, so this bound tells the widths apart.
 constexpr double kDefaultVsConverged = 1e-3;
 
-// The default against the analytic projections of box-filling Gaussians (odd, anisotropic grid):
-// the filter's share as above plus the sampled blobs' mass outside the box (~1e-5) and the
-// discrete detector's aliasing of the narrowest blobs (2.5 voxels).
-constexpr double kDefaultVsAnalyticGaussians = 2e-3;
+// The default against the analytic projections of box-filling Gaussians (odd, anisotropic grid,
+// 10 views): measured 4.7e-5 (the filter's share, as against the converged render, plus the
+// blobs' mass outside the box, ~1e-5); 4x that: kb:4 (1.1e-3 against the converged render)
+// would fail it.
+constexpr double kDefaultVsAnalyticGaussians = 2e-4;
 
 // Compensated trilinear at pad 2 on the same content: measured 5.5e-2 (9e-2 to 1.9e-1 on real
 // CTs against the converged render); the bound keeps the fast mode from getting worse unnoticed.
-constexpr double kTrilinearBoxFilling = 0.25;
+constexpr double kTrilinearBoxFilling = 0.1;
 
 // Issue 10, item 6: the z sum of the band-limited volume (97 x 111 x 89, spacing 1, 0.9, 1.2)
 // against band_limited_projection on the axis view, pixels = voxels. The volume's spectrum is
