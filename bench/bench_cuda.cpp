@@ -251,11 +251,21 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
                                               {FilterKind::kaiser_bessel, 4},
                                               {FilterKind::kaiser_bessel, 5},
                                               {FilterKind::kaiser_bessel, 6},
-                                              {FilterKind::kaiser_bessel, 8}}) {
+                                              {FilterKind::kaiser_bessel, 8}})
+   for (int variant : {0, 1, 2}) {
+    // The wide filters run three times: the default kernel (paired 16-byte loads, tap
+    // polynomials), one load per tap, and kernel_weight() per tap instead of the polynomials.
+    if (variant > 0 && (f.kind == FilterKind::nearest || f.kind == FilterKind::trilinear))
+      continue;
     RenderOptions opt;
     opt.backend = Backend::cuda;
     opt.filter = f;
-    detail::FourierCuda r(smp.volume, opt);
+    detail::FourierCudaTuning tuning;
+    tuning.per_tap_loads = variant == 1;
+    tuning.direct_weights = variant == 2;
+    detail::FourierCuda r(smp.volume, opt, tuning);
+    const std::string name =
+        filter_name(f) + (variant == 1 ? " per-tap" : variant == 2 ? " direct-w" : "");
     double err = accuracy(r, smp.phantom);
     std::vector<Mat3> views = random_views(repeats, 7);
     detail::DeviceFloats d1(static_cast<std::size_t>(r.detector().width) * r.detector().height);
@@ -271,12 +281,77 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
       StageTimes t = r.times();
       sl.push_back(t.slice_ms), ff.push_back(t.ifft2d_ms), cr.push_back(t.crop_ms);
     }
-    std::fprintf(out, "  %-12s %10.1f %10.1f %10.1f %10.1f %12.3e\n", filter_name(f).c_str(),
+    std::fprintf(out, "  %-12s %10.1f %10.1f %10.1f %10.1f %12.3e\n", name.c_str(),
                  1e3 * stat(sl).median, 1e3 * stat(ff).median, 1e3 * stat(cr).median,
                  1e3 * stat(dt).median, err);
-    json << (first ? "" : ", ") << "{\"filter\": \"" << filter_name(f) << "\", "
+    json << (first ? "" : ", ") << "{\"filter\": \"" << name << "\", "
          << json_stat("device_ms", stat(dt)) << ", " << json_stat("slice_ms", stat(sl))
          << ", \"error\": " << err << "}";
+    first = false;
+  }
+  json << "],\n";
+}
+
+// Slice kernel launch shapes at one size, for the fast mode and the default filter:
+// single-view slice time (timed graph) and batched slice time per view. Then the copy of one
+// view to pageable host memory: direct, and through the page-locked staging image in bands.
+void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
+  Sample smp = make_sample(n);
+  std::fprintf(out, "\nSlice launch shapes at N=%d (slice us: single median / batch per view)\n", n);
+  json << "  \"slice_shapes_" << n << "\": [";
+  bool first = true;
+  const std::vector<Mat3> views = random_views(256, 9);
+  for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::kaiser_bessel, 5},
+                       FilterSpec{FilterKind::kaiser_bessel, 6}}) {
+    std::fprintf(out, "  %-9s", filter_name(f).c_str());
+    for (int bx : {8, 16, 32, 64}) {
+      RenderOptions opt;
+      opt.backend = Backend::cuda;
+      opt.filter = f;
+      detail::FourierCudaTuning t;
+      t.slice_block_x = bx;
+      detail::FourierCuda r(smp.volume, opt, t);
+      std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
+      std::vector<double> sl;
+      for (int i = 0; i < 60; ++i) {
+        r.render(views[static_cast<std::size_t>(i)], std::span<float>(host));
+        if (i >= 5) sl.push_back(r.times().slice_ms);
+      }
+      detail::DeviceFloats d(views.size() * host.size());
+      r.render_device(views, d.data());
+      r.render_device(views, d.data());
+      const double batch_us = 1e3 * r.times().slice_ms / static_cast<double>(views.size());
+      std::fprintf(out, "  %3d: %6.1f / %5.2f", bx, 1e3 * stat(sl).median, batch_us);
+      json << (first ? "" : ", ") << "{\"filter\": \"" << filter_name(f)
+           << "\", \"block_x\": " << bx << ", \"slice_us\": " << 1e3 * stat(sl).median
+           << ", \"batch_slice_us\": " << batch_us << "}";
+      first = false;
+    }
+    std::fprintf(out, "\n");
+    std::fflush(out);
+  }
+  json << "],\n";
+  std::fprintf(out, "\nOne view to pageable host memory at N=%d, kb:5 (render(): wall us min / "
+                    "median; timed graph device us median)\n", n);
+  json << "  \"to_host_" << n << "\": [";
+  first = true;
+  for (int bands : {0, 1, 2, 4, 8}) {
+    RenderOptions opt;
+    opt.backend = Backend::cuda;
+    detail::FourierCudaTuning t;
+    t.host_bands = bands;
+    detail::FourierCuda r(smp.volume, opt, t);
+    std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
+    std::vector<double> wall, dev;
+    for (int i = 0; i < 105; ++i) {
+      r.render(views[static_cast<std::size_t>(i)], std::span<float>(host));
+      if (i >= 5) wall.push_back(r.times().total_ms), dev.push_back(r.last_view_device_ms());
+    }
+    std::fprintf(out, "  %s: %.1f / %.1f (device %.1f)\n",
+                 bands == 0 ? "direct pageable copy" : (std::to_string(bands) + " band(s)").c_str(),
+                 1e3 * stat(wall).min, 1e3 * stat(wall).median, 1e3 * stat(dev).median);
+    json << (first ? "" : ", ") << "{\"bands\": " << bands << ", "
+         << json_stat("wall_ms", stat(wall)) << ", " << json_stat("device_ms", stat(dev)) << "}";
     first = false;
   }
   json << "],\n";
@@ -613,6 +688,16 @@ int run(int argc, char** argv) {
   std::ostringstream json;
   json << "{\n  \"device\": \"" << info.name << "\", \"date\": \"" << date
        << "\", \"copy_gbs\": " << bw << ",\n";
+  {
+    const std::size_t image = std::size_t{512} * 512 * sizeof(float);
+    detail::HostCopyTimes hc = detail::measure_host_copies(image);
+    std::printf("one 512^2 image to the host: pageable %.1f us, page-locked %.1f us, host memcpy "
+                "page-locked -> pageable %.1f us (wall medians)\n",
+                hc.pageable_us, hc.pinned_us, hc.host_memcpy_us);
+    json << "  \"host_copy_512\": {\"pageable_us\": " << hc.pageable_us
+         << ", \"pinned_us\": " << hc.pinned_us << ", \"host_memcpy_us\": " << hc.host_memcpy_us
+         << "},\n";
+  }
   std::vector<SizeResult> results;
   for (int n : sizes) {
     RenderOptions opt;
@@ -641,6 +726,7 @@ int run(int argc, char** argv) {
     int top = 0;
     for (int n : sizes) top = std::max(top, std::min(n, 512));
     if (top) bench_filters(top, repeats, stdout, json);
+    if (top) bench_slice_shapes(top, stdout, json);
     if (top) bench_c2r_sizes(top, stdout, json);
     for (int n : {256, 512})
       if (std::find(sizes.begin(), sizes.end(), n) != sizes.end())

@@ -19,4 +19,9 @@ constexpr double kCudaPrepareModes = 1e-6;
 // positions by an ulp, which changes the trilinear weights at the 1e-7 level.
 constexpr double kCudaRaycastVsCpu = 1e-5;
 
+// The wide filters' paired 16-byte loads against one load per tap (the reference kernel): the
+// same weights and rows, summed in memory order instead of tap order, so rounding only (a few
+// ulps of each row sum; measured on the GPU: bench/GPU_NOTES.md run 7).
+constexpr double kCudaPairedVsPerTap = 1e-6;
+
 }  // namespace fvr::test::tol

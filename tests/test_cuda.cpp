@@ -267,6 +267,65 @@ TEST(CudaFourier, BothSpectrumOrdersMatchTheCpu) {
   }
 }
 
+// The wide filters' paired loads (slice.cu: interpolate_paired) against the per-tap reference
+// kernel, tap for tap: every filter with a fixed tap count of 3 or more, box-filling random
+// content on an odd, non-cubic, anisotropic grid, axis and oblique views (x taps on both
+// sides of kx = 0, rows read forwards and mirrored), three paddings (rows of odd and even
+// pair counts), and a centre near a corner (taps that wrap take the general path).
+TEST(CudaFourier, PairedLoadsEqualPerTapLoads) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {41, 36, 29};
+  const Vec3 spacing = {1, 1.3, 0.7};
+  Volume v = random_volume(dims, spacing, 11);
+  std::vector<Mat3> views = oblique_views();
+  views.push_back(rotation_x(0));
+  views.push_back(rotation_from_azimuth_elevation(90, 0));
+  views.push_back(rotation_from_azimuth_elevation(0, 90));
+  views.push_back(rotation_from_azimuth_elevation(0.5, 44.5, 1.25));
+  for (std::optional<Vec3> centre :
+       {std::optional<Vec3>{}, std::optional<Vec3>{Vec3{1.5, 30.2, 20}}}) {
+    for (const FilterSpec& f : std::vector<FilterSpec>{{FilterKind::cubic},
+                                                       {FilterKind::hamming_sinc},
+                                                       {FilterKind::hamming_sinc, 7},
+                                                       {FilterKind::kaiser_bessel, 4},
+                                                       {FilterKind::kaiser_bessel, 5},
+                                                       {FilterKind::kaiser_bessel, 6},
+                                                       {FilterKind::kaiser_bessel, 8}}) {
+      int bricked_pads = 0;
+      for (double pad : {1.5, 2.0, 2.5, 3.0}) {
+        if (centre && pad < 2.0) continue;  // the corner centre needs pad 2 (the volume must
+                                            // lie within half the padded period of it)
+        RenderOptions opt;
+        opt.backend = Backend::cuda;
+        opt.filter = f;
+        opt.pad = pad;
+        opt.centre = centre;
+        opt.spectrum_order = SpectrumOrder::bricked;
+        detail::FourierCudaTuning per_tap;
+        per_tap.per_tap_loads = true;
+        detail::FourierCuda ref(v, opt, per_tap);
+        detail::FourierCuda paired(v, opt);
+        // Bricks need py % 4 == 0; where the padded grid has none, both run the linear kernel.
+        const bool bricked = paired.description().find("bricked") != std::string::npos;
+        bricked_pads += bricked;
+        const double e = test::rel_l2(render_views(paired, views), render_views(ref, views));
+        std::printf("paired vs per-tap loads, %s, pad %.1f, %s, %s: %.2e\n",
+                    filter_name(f).c_str(), pad, centre ? "off-centre" : "default centre",
+                    bricked ? "bricked" : "linear", e);
+        if (bricked) {
+          EXPECT_LE(e, test::tol::kCudaPairedVsPerTap) << filter_name(f) << " pad " << pad;
+          // Mirrored rows are summed in the other order: some rounding must differ, else the
+          // paired kernel did not run.
+          EXPECT_GT(e, 0.0) << filter_name(f) << " pad " << pad;
+        } else {
+          EXPECT_EQ(e, 0.0) << filter_name(f) << " pad " << pad;
+        }
+      }
+      EXPECT_GE(bricked_pads, 2) << filter_name(f) << ": too few bricked grids to test";
+    }
+  }
+}
+
 TEST(CudaRaycast, MatchesCpuAndAnalyticProjections) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {48, 44, 40};

@@ -66,14 +66,18 @@ TEST(Filter, TapPolynomialsMatchTheKernel) {
         peak = std::max(peak, math::kernel_weight_d(f, t));
       double worst = 0;
       float w[math::kMaxKernelTaps];
-      for (float g = -40.0f; g < 40.0f; g += 0.01237f) {
+      // Irregular offsets, and every integer and half-integer one: there a tap sits exactly on
+      // the truncation |d| = w/2, which axis views hit, and its weight must be the kernel's 0
+      // (the truncated sinc and Kaiser-Bessel do not reach 0 at the edge: taking the fit's end
+      // value there once put 1e-2 of the peak on one edge tap of sinc:5).
+      std::vector<float> gs;
+      for (float g = -40.0f; g < 40.0f; g += 0.01237f) gs.push_back(g);
+      for (int k = -80; k <= 80; ++k) gs.push_back(0.5f * static_cast<float>(k));
+      for (float g : gs) {
         const int j0 = math::kernel_polynomial_weights<0>(K, f.width, g, w);
         ASSERT_EQ(j0, math::first_tap(g, f.width)) << filter_name(spec) << " g=" << g;
         for (int t = 0; t < f.taps; ++t) {
           const double ref = math::kernel_weight_d(f, static_cast<double>(g) - (j0 + t));
-          // Offsets exactly on the truncation (|d| = w/2) have weight 0 by definition and the
-          // kernel's one-sided limit in the polynomial: both are right for a measure-zero set.
-          if (std::fabs(std::fabs(static_cast<double>(g) - (j0 + t)) - 0.5 * f.width) < 1e-6) continue;
           worst = std::max(worst, std::fabs(w[t] - ref));
         }
       }

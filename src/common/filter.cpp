@@ -171,6 +171,7 @@ KernelPolynomials make_kernel_polynomials(const FilterParams& f) {
     KernelPolynomials cand;
     cand.taps = taps;
     cand.degree = n;
+    cand.zero_at_edge = f.kind == FilterKind::hamming_sinc || f.kind == FilterKind::kaiser_bessel;
     for (int t = 0; t < taps; ++t)
       for (int m = 0; m <= n; ++m) {
         double a = 0.0;

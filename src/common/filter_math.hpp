@@ -90,6 +90,9 @@ constexpr int kMaxKernelTaps = 16;
 struct KernelPolynomials {
   int taps = 0;    // 0: not available (non-integer width, or no fit reached the tolerance)
   int degree = 0;  // coefficients c[t][0 .. degree], highest power first
+  // The kernel jumps to 0 at its truncation |d| = w/2 (sinc, Kaiser-Bessel): see
+  // kernel_polynomial_weights. Nearest keeps its tie (weight 1); the B-splines reach 0 there.
+  bool zero_at_edge = false;
   float c[kMaxKernelTaps][kMaxKernelDegree + 1] = {};
 };
 
@@ -108,6 +111,11 @@ FVR_HD int kernel_polynomial_weights(const KernelPolynomials& K, float width, fl
     FVR_UNROLL
     for (int t = 0; t < taps; ++t) w[t] = w[t] * x + K.c[t][k];
   }
+  // At x = -1 the last tap sits on the truncation |d| = w/2, where kernel_weight() is 0 (and the
+  // tap at +w/2 is not visited). The truncated sinc and Kaiser-Bessel do not reach 0 there
+  // (Hamming's window ends at 0.08), so the fit's end value would weight one of the two edge
+  // taps only: 1e-2 of the peak for sinc:5 on half-integer samples, which axis views hit.
+  if (K.zero_at_edge && x == -1.0f) w[taps - 1] = 0.0f;
   return first;
 }
 

@@ -248,28 +248,41 @@ FVR_HD float band_edge_weight(const SliceGeometry& G, float gx, float gy, float 
   return w;
 }
 
-// One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
-// kTaps, kBricked and K as for interpolate_spectrum_n().
-template <int kTaps, bool kBricked = false>
-FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
-                           const SliceGeometry& G, int p, int q_centred,
-                           const KernelPolynomials* K = nullptr) {
-  float fp = static_cast<float>(p), fq = static_cast<float>(q_centred);
-  float gx = fp * G.a0[0] + fq * G.a1[0];
-  float gy = fp * G.a0[1] + fq * G.a1[1];
-  float gz = fp * G.a0[2] + fq * G.a1[2];
-  const float edge = band_edge_weight(G, gx, gy, gz);
-  if (edge == 0.f) return {0.f, 0.f};
-  cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, gx, gy, gz, K);
+// Where slice sample (p, q_centred) reads the spectrum (g, grid coordinates) and its band-edge
+// weight (0: outside the band, the sample is zero).
+FVR_HD float slice_sample_position(const SliceGeometry& G, int p, int q_centred, float* g) {
+  const float fp = static_cast<float>(p), fq = static_cast<float>(q_centred);
+  g[0] = fp * G.a0[0] + fq * G.a1[0];
+  g[1] = fp * G.a0[1] + fq * G.a1[1];
+  g[2] = fp * G.a0[2] + fq * G.a1[2];
+  return band_edge_weight(G, g[0], g[1], g[2]);
+}
+
+// The filtered value v of slice sample (p, q_centred), ready for the inverse FFT: shifted by
+// the sub-voxel centre and scaled (edge: its band-edge weight).
+FVR_HD cf32 slice_sample_finish(const SliceGeometry& G, int p, int q_centred, float edge, cf32 v) {
   if (G.shifted) {
     // e^{2 pi i phi}, phi reduced to [-0.5, 0.5) first so fp32 keeps its precision.
-    float phi = fp * G.phase_u + fq * G.phase_v;
+    float phi = static_cast<float>(p) * G.phase_u + static_cast<float>(q_centred) * G.phase_v;
     phi -= static_cast<float>(floor_int(phi + 0.5f));
     float s = sinf(6.28318530717959f * phi), c = cosf(6.28318530717959f * phi);
     v = {v.re * c - v.im * s, v.re * s + v.im * c};
   }
   const float s = G.scale * edge;
   return {v.re * s, v.im * s};
+}
+
+// One slice sample, ready for the inverse FFT: filtered, band-limited, shifted and scaled.
+// kTaps, kBricked and K as for interpolate_spectrum_n().
+template <int kTaps, bool kBricked = false>
+FVR_HD cf32 slice_sample_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
+                           const SliceGeometry& G, int p, int q_centred,
+                           const KernelPolynomials* K = nullptr) {
+  float g[3];
+  const float edge = slice_sample_position(G, p, q_centred, g);
+  if (edge == 0.f) return {0.f, 0.f};
+  const cf32 v = interpolate_spectrum_n<kTaps, kBricked>(spec, L, f, g[0], g[1], g[2], K);
+  return slice_sample_finish(G, p, q_centred, edge, v);
 }
 
 FVR_HD cf32 slice_sample(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,

@@ -122,6 +122,8 @@ class Stream {
 class Event {
  public:
   Event() { FVR_CUDA_CHECK(cudaEventCreate(&e_)); }
+  /// With cudaEvent* flags, e.g. cudaEventDisableTiming for events that only order work.
+  explicit Event(unsigned flags) { FVR_CUDA_CHECK(cudaEventCreateWithFlags(&e_, flags)); }
   ~Event() {
     if (e_) cudaEventDestroy(e_);
   }

@@ -46,7 +46,19 @@ enum class PrepareMode {
 struct FourierCudaTuning {
   PrepareMode prepare = PrepareMode::skip_zeros;
   int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
-  int slice_block_x = 32;  ///< slice kernel blocks: this many threads along u, 256 in all
+  /// Slice kernel blocks: this many threads along u, 256 in all. 16 x 16 measured best or
+  /// equal for trilinear, kb:5 and kb:6 at 512^3 (H200, bench/GPU_NOTES.md run 8: kb:5 66.6 ->
+  /// 62.4 us per view against 32 x 8; 8 ties, 64 and 128 lose up to 25%).
+  int slice_block_x = 16;
+  /// Wide filters in the bricked order: one 8-byte load per tap (the reference kernel) instead
+  /// of 16-byte pairs (the default; bench/GPU_NOTES.md run 7).
+  bool per_tap_loads = false;
+  /// Evaluate the filter kernel per tap (kernel_weight) instead of its tap polynomials.
+  bool direct_weights = false;
+  /// One view to pageable host memory (render()): through the page-locked staging image in
+  /// this many bands, the host copying one out while the next is in flight; 0: one direct
+  /// cudaMemcpy into the destination (bench/GPU_NOTES.md run 8).
+  int host_bands = 4;
 };
 
 /// The memory plan without allocating anything (cuFFT work sizes are asked of cuFFT where a
@@ -156,5 +168,13 @@ double measure_copy_bandwidth(std::size_t bytes, int repeats = 10);
 /// The median device time, in microseconds, of one out-of-place cuFFT C2R of mv rows by mu
 /// columns (what a view's inverse FFT of that size costs alone, between two events).
 double measure_c2r_us(int mu, int mv, int repeats = 50);
+
+/// The parts of a device-to-host image copy, median wall microseconds for `bytes`: into
+/// pageable memory (what a plain cudaMemcpy to a std::vector or NumPy array does), into
+/// page-locked memory, and a host memcpy from page-locked to pageable memory.
+struct HostCopyTimes {
+  double pageable_us = 0, pinned_us = 0, host_memcpy_us = 0;
+};
+HostCopyTimes measure_host_copies(std::size_t bytes, int repeats = 50);
 
 }  // namespace fvr::detail

@@ -4,6 +4,8 @@
 #include <cufft.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cstring>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -206,6 +208,33 @@ double measure_copy_bandwidth(std::size_t bytes, int repeats) {
   }
   std::sort(ms.begin(), ms.end());
   return 2.0 * static_cast<double>(bytes) / (ms[ms.size() / 2] * 1e-3) / 1e9;
+}
+
+HostCopyTimes measure_host_copies(std::size_t bytes, int repeats) {
+  DeviceBuffer<unsigned char> d(bytes, "the host copy test");
+  FVR_CUDA_CHECK(cudaMemset(d.get(), 1, bytes));
+  PinnedBuffer<unsigned char> pinned(bytes);
+  std::vector<unsigned char> pageable(bytes, 2);
+  auto median_us = [&](auto&& body) {
+    std::vector<double> us;
+    for (int i = 0; i < repeats + 3; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      body();
+      const auto t1 = std::chrono::steady_clock::now();
+      if (i >= 3) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    std::sort(us.begin(), us.end());
+    return us[us.size() / 2];
+  };
+  HostCopyTimes t;
+  t.pageable_us = median_us([&] {
+    FVR_CUDA_CHECK(cudaMemcpy(pageable.data(), d.get(), bytes, cudaMemcpyDeviceToHost));
+  });
+  t.pinned_us = median_us([&] {
+    FVR_CUDA_CHECK(cudaMemcpy(pinned.get(), d.get(), bytes, cudaMemcpyDeviceToHost));
+  });
+  t.host_memcpy_us = median_us([&] { std::memcpy(pageable.data(), pinned.get(), bytes); });
+  return t;
 }
 
 double measure_c2r_us(int mu, int mv, int repeats) {

@@ -370,6 +370,7 @@ struct ViewGraph {
 struct FourierCuda::Impl {
   Sizes s;
   FourierCudaTuning tuning;
+  math::KernelPolynomials weights;  // the filter's tap polynomials (taps 0: none)
   CudaMemoryPlan mem;
   std::string description, prepare_report;
   StageTimes times{};
@@ -383,6 +384,10 @@ struct FourierCuda::Impl {
   DeviceBuffer<math::cf32> slice1;
   DeviceBuffer<float> image1, out1;
   CufftPlan plan1;
+  // One view to host memory: a page-locked staging image, copied out in bands (copy_to_host).
+  static constexpr int kMaxHostBands = 8;
+  PinnedBuffer<float> host1;
+  std::vector<std::unique_ptr<Event>> band_copied;
   // Batches.
   int batch = 0;
   DeviceBuffer<math::cf32> slices;
@@ -416,6 +421,8 @@ struct FourierCuda::Impl {
     a.out = out;
     a.out_stride = stride;
     a.block_x = tuning.slice_block_x;
+    a.per_tap_loads = tuning.per_tap_loads;
+    if (!tuning.direct_weights) a.weights = weights;
     return a;
   }
   CropArgs crop_args(const float* image, float* out) const {
@@ -436,6 +443,7 @@ struct FourierCuda::Impl {
   void make_view_resources();
   void build_graph(ViewGraph& vg, bool with_events);
   void render_one(ViewGraph& vg, const math::SliceGeometry& g, float* d_out);
+  void copy_to_host(const float* d_image, std::span<float> out);
   void render_chunks(std::span<const math::SliceGeometry> g, float* d_out, float* host_out);
   cufftHandle batch_plan(int views);
   void collect(ChunkEvents& ce);
@@ -447,6 +455,7 @@ FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const Fourie
   m.s = make_sizes(v.dims, v.spacing, opt);
   m.tuning = tuning;
   const Sizes& s = m.s;
+  m.weights = math::make_kernel_polynomials(s.plan.filter);
   // Plans first (no work areas yet): their sizes go into the memory check.
   PreparePlans pp = make_prepare_plans(s, tuning.prepare, true, forward_work_cap(s));
   std::size_t view_work = fft_plan(m.plan1.get(), view_shape(s, 1), true);
@@ -598,6 +607,9 @@ void FourierCuda::Impl::make_view_resources() {
   slice1.allocate(s.slice_elems, "the slice");
   image1.allocate(s.image_floats, "the image FFT");
   out1.allocate(s.out_floats, "the image");
+  host1 = PinnedBuffer<float>(s.out_floats);
+  for (int b = 0; b < std::clamp(tuning.host_bands, 1, kMaxHostBands); ++b)
+    band_copied.push_back(std::make_unique<Event>(cudaEventDisableTiming));
   slices.allocate(static_cast<std::size_t>(batch) * s.slice_elems, "the batch slices");
   images.allocate(static_cast<std::size_t>(batch) * s.image_floats, "the batch image FFTs");
   for (auto& o : outs)
@@ -656,6 +668,41 @@ void FourierCuda::Impl::render_one(ViewGraph& vg, const math::SliceGeometry& g, 
     vg.crop_target = d_out;
   }
   FVR_CUDA_CHECK(cudaGraphLaunch(vg.exec.get(), stream.get()));
+}
+
+// One image from device memory to `out` (host), after the work queued on the stream. A pageable
+// destination (a NumPy array, a std::vector) is reached through the page-locked staging image:
+// the device copies band b + 1 into it while the host copies band b out, so the host copy hides
+// all but one band of the transfer. A direct pageable copy stages through the driver's own
+// buffers at a fraction of the link's rate (135 us to host against 31 us of device time for a
+// 512^2 view: bench/GPU_NOTES.md, issue 10). A page-locked destination takes one direct copy.
+void FourierCuda::Impl::copy_to_host(const float* d_image, std::span<float> out) {
+  cudaPointerAttributes attr{};
+  const bool pinned = cudaPointerGetAttributes(&attr, out.data()) == cudaSuccess &&
+                      attr.type == cudaMemoryTypeHost;
+  cudaGetLastError();  // older drivers report unregistered memory as an error: not sticky
+  if (pinned || tuning.host_bands <= 0 || out.size() > host1.size()) {
+    FVR_CUDA_CHECK(cudaMemcpyAsync(out.data(), d_image, out.size() * sizeof(float),
+                                   cudaMemcpyDeviceToHost, stream.get()));
+    stream.synchronize();
+    return;
+  }
+  const int bands = static_cast<int>(band_copied.size());
+  const std::size_t band = (out.size() + bands - 1) / bands;
+  for (int b = 0; b < bands; ++b) {
+    const std::size_t first = std::min(out.size(), b * band);
+    const std::size_t count = std::min(out.size() - first, band);
+    if (count)
+      FVR_CUDA_CHECK(cudaMemcpyAsync(host1.get() + first, d_image + first, count * sizeof(float),
+                                     cudaMemcpyDeviceToHost, stream.get()));
+    band_copied[static_cast<std::size_t>(b)]->record(stream.get());
+  }
+  for (int b = 0; b < bands; ++b) {
+    const std::size_t first = std::min(out.size(), b * band);
+    const std::size_t count = std::min(out.size() - first, band);
+    band_copied[static_cast<std::size_t>(b)]->synchronize();
+    if (count) std::memcpy(out.data() + first, host1.get() + first, count * sizeof(float));
+  }
 }
 
 cufftHandle FourierCuda::Impl::batch_plan(int views) {
@@ -767,9 +814,7 @@ void FourierCuda::render(const Mat3& r, std::span<float> out) {
   const math::SliceGeometry g = make_slice_geometry(m.s.plan, r);  // validates r
   const auto t0 = Clock::now();
   m.render_one(m.timed, g, m.out1.get());
-  FVR_CUDA_CHECK(cudaMemcpyAsync(out.data(), m.out1.get(), out.size() * sizeof(float),
-                                 cudaMemcpyDeviceToHost, m.stream.get()));
-  m.stream.synchronize();
+  m.copy_to_host(m.out1.get(), out);
   m.times.slice_ms = elapsed_ms(m.view_events[0], m.view_events[1]);
   m.times.ifft2d_ms = elapsed_ms(m.view_events[1], m.view_events[2]);
   m.times.crop_ms = elapsed_ms(m.view_events[2], m.view_events[3]);

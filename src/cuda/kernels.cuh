@@ -43,11 +43,14 @@ struct SliceArgs {
   const math::cf32* spec = nullptr;
   math::SpectrumLayout layout{};
   bool bricked = false;  // memory order of spec (picks the kernel; not a kernel argument)
+  bool per_tap_loads = false;  // wide filters, bricked: one load per tap instead of pairs (the
+                               // reference kernel; picks the kernel, not a kernel argument)
   FilterParams filter{};
+  math::KernelPolynomials weights{};  // the tap polynomials; weights.taps == 0: kernel_weight()
   int hu = 0, mv = 0;  // mu / 2 + 1 columns, mv rows
   math::cf32* out = nullptr;
   std::size_t out_stride = 0;
-  int block_x = 32;  // launch shape: block_x x (256 / block_x) threads (not a kernel argument)
+  int block_x = 16;  // launch shape: block_x x (256 / block_x) threads (not a kernel argument)
 };
 
 /// Crop of the inverse-FFT images to the detector: out[v * out_stride + b * w + a] =
@@ -69,7 +72,7 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
 void launch_crop(const CropArgs& a, int views, cudaStream_t s);
 
 /// The kernels' entry points.
-const void* slice_kernel_function(const FilterParams& f, bool bricked);
+const void* slice_kernel_function(const FilterParams& f, bool bricked, bool per_tap_loads);
 const void* crop_kernel_function();
 
 /// Single-view slice / crop kernel nodes of a graph, after `dep` (none if null); and new

@@ -1,7 +1,12 @@
 // Per-view kernels: the filtered central slice over the half plane (math::slice_sample_n, with
 // the filter kind and tap count fixed at compile time so the weights stay in registers) and the
-// crop of the inverse-FFT image to the detector. The weights are evaluated directly here
-// (kernel_weight); the CPU's tap polynomials (KernelPolynomials) are not yet measured on a GPU.
+// crop of the inverse-FFT image to the detector. The weights come from the tap polynomials
+// (math::KernelPolynomials, as on the CPU) where the filter has them, else from kernel_weight().
+//
+// The wide filters (3 taps or more) in the bricked order read each row of x taps as 16-byte
+// pairs (interpolate_paired): the bricks keep x pairs (even, odd) side by side, so a row of
+// T taps is ceil((T + 1) / 2) loads instead of T. Measured (H200, bench/GPU_NOTES.md run 7):
+// kb:5's slice at 512^3 78.5 -> 67.4 us, the polynomials 92.7 -> 67.4 us.
 #include <algorithm>
 
 #include "cuda/cuda_check.cuh"
@@ -14,12 +19,106 @@ namespace {
 constexpr int kSliceThreads = 256;
 constexpr int kCropBlockX = 32, kCropBlockY = 8;
 
+// The reference lookup (math::interpolate_spectrum_n) with the fast path's rows read as pairs.
+// Row (ty, tz) holds taps x0 .. x0 + T - 1 at memory x indices lo .. lo + T - 1 (forwards in
+// the stored half, backwards in the mirrored one); loads cover the pairs from lo rounded down
+// to even, with weight 0 on the element before lo and after lo + T - 1. Same weights, same rows,
+// same skip of zero row weights as the reference; the sums run in memory order, so results
+// agree with it to float rounding (test_cuda: PairedLoadsEqualPerTapLoads).
+template <int kTaps>
+__device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
+                                                         const math::SpectrumLayout& L,
+                                                         const FilterParams& f, float gx,
+                                                         float gy, float gz,
+                                                         const math::KernelPolynomials* K) {
+  constexpr int kPairs = (kTaps + 2) / 2;
+  const int hx = L.px / 2, hy = L.py / 2, hz = L.pz / 2;
+  int x0 = math::first_tap(gx, f.width), y0 = math::first_tap(gy, f.width),
+      z0 = math::first_tap(gz, f.width);
+  const bool direct = x0 + kTaps - 1 <= 0 && x0 >= -hx;
+  const bool mirrored = x0 > 0 && x0 + kTaps - 1 < hx;
+  if (!((direct || mirrored) && y0 > -hy && y0 + kTaps - 1 < hy && z0 > -hz &&
+        z0 + kTaps - 1 < hz))
+    return math::interpolate_spectrum_n<kTaps, true>(spec, L, f, gx, gy, gz, K);
+  float wx[kTaps], wy[kTaps], wz[kTaps];
+  if (K) {
+    x0 = math::kernel_polynomial_weights<kTaps>(*K, f.width, gx, wx);
+    y0 = math::kernel_polynomial_weights<kTaps>(*K, f.width, gy, wy);
+    z0 = math::kernel_polynomial_weights<kTaps>(*K, f.width, gz, wz);
+  } else {
+#pragma unroll
+    for (int t = 0; t < kTaps; ++t) {
+      wx[t] = math::kernel_weight(f.kind, f.width, f.beta, gx - static_cast<float>(x0 + t));
+      wy[t] = math::kernel_weight(f.kind, f.width, f.beta, gy - static_cast<float>(y0 + t));
+      wz[t] = math::kernel_weight(f.kind, f.width, f.beta, gz - static_cast<float>(z0 + t));
+    }
+  }
+  // Memory x index of the lowest tap, and the weights of the 2 kPairs loaded elements.
+  const int lo = direct ? x0 + hx : hx - x0 - (kTaps - 1);
+  const int off = lo & 1;
+  float w2[2 * kPairs];
+#pragma unroll
+  for (int j = 0; j < 2 * kPairs; ++j) {
+    // element j is tap t' = j - off of the row in memory order
+    const float a = j < kTaps ? (direct ? wx[j] : wx[kTaps - 1 - j]) : 0.f;  // off = 0
+    const float b = j >= 1 && j - 1 < kTaps ? (direct ? wx[j - 1] : wx[kTaps - j]) : 0.f;
+    w2[j] = off ? b : a;
+  }
+  // The last pair may lie past the row when T is even and lo is even; its weights are 0, so
+  // read the row's last pair instead (in bounds, finite).
+  const int last_pair = (math::row_stride(L) >> 1) - 1;
+  const int pair0 = lo >> 1;
+  const int sb = direct ? 1 : -1;  // mirrored rows sit at (-b, -c)
+  float re = 0.f, im = 0.f;
+#pragma unroll
+  for (int tz = 0; tz < kTaps; ++tz) {
+#pragma unroll
+    for (int ty = 0; ty < kTaps; ++ty) {
+      const float wyz = wy[ty] * wz[tz];
+      if (wyz == 0.f) continue;
+      const int my = sb * (y0 + ty) + hy, mz = sb * (z0 + tz) + hz;
+      const float4* row = reinterpret_cast<const float4*>(
+          spec + math::stored_offset<true>(L, 0, my, mz));  // pair k at row[4 k]
+      float rr = 0.f, ii = 0.f;
+#pragma unroll
+      for (int k = 0; k < kPairs; ++k) {
+        const int pk = (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
+        const float4 v = __ldg(row + 4 * pk);
+        rr = fmaf(w2[2 * k], v.x, rr);
+        ii = fmaf(w2[2 * k], v.y, ii);
+        rr = fmaf(w2[2 * k + 1], v.z, rr);
+        ii = fmaf(w2[2 * k + 1], v.w, ii);
+      }
+      re += wyz * rr;
+      im += wyz * (direct ? ii : -ii);
+    }
+  }
+  return {re, im};
+}
+
+// math::slice_sample_n with interpolate_paired as the lookup (the same band edge, phase and
+// scale, written once there: see slice_sample_finish).
+template <int kTaps>
+__device__ __forceinline__ math::cf32 slice_sample_paired(const math::cf32* spec,
+                                                          const math::SpectrumLayout& L,
+                                                          const FilterParams& f,
+                                                          const math::SliceGeometry& G, int p,
+                                                          int q_centred,
+                                                          const math::KernelPolynomials* K) {
+  float g[3];
+  const float edge = math::slice_sample_position(G, p, q_centred, g);
+  if (edge == 0.f) return {0.f, 0.f};
+  const math::cf32 v = interpolate_paired<kTaps>(spec, L, f, g[0], g[1], g[2], K);
+  return math::slice_sample_finish(G, p, q_centred, edge, v);
+}
+
 // One thread per slice sample; blockIdx.z is the view. 2D blocks keep a warp's samples close
 // together in the spectrum, so neighbouring threads share cache lines. The parameter list is
 // relied on by launch_slice() and update_slice_node().
-template <FilterKind kKind, int kTaps, bool kBricked>
+template <FilterKind kKind, int kTaps, bool kBricked, bool kPaired = false>
 __global__ void __launch_bounds__(kSliceThreads)
-    slice_kernel(SliceArgs a, math::SliceGeometry g, const math::SliceGeometry* geoms) {
+    slice_kernel(const __grid_constant__ SliceArgs a, const math::SliceGeometry g,
+                 const math::SliceGeometry* geoms) {
   const int p = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
   const int q = static_cast<int>(blockIdx.y * blockDim.y + threadIdx.y);
   const int view = static_cast<int>(blockIdx.z);
@@ -29,7 +128,13 @@ __global__ void __launch_bounds__(kSliceThreads)
   f.kind = kKind;  // a constant: kernel_weight's switch folds away
   if (kTaps > 0) f.taps = kTaps;
   const int qc = q < a.mv / 2 ? q : q - a.mv;
-  const math::cf32 v = math::slice_sample_n<kTaps, kBricked>(a.spec, a.layout, f, G, p, qc);
+  // make_kernel_polynomials() fits f.taps taps, or none (taps 0: kernel_weight()).
+  const math::KernelPolynomials* K = a.weights.taps > 0 ? &a.weights : nullptr;
+  math::cf32 v;
+  if constexpr (kPaired)
+    v = slice_sample_paired<kTaps>(a.spec, a.layout, f, G, p, qc, K);
+  else
+    v = math::slice_sample_n<kTaps, kBricked>(a.spec, a.layout, f, G, p, qc, K);
   a.out[static_cast<std::size_t>(view) * a.out_stride + static_cast<std::size_t>(q) * a.hu + p] = v;
 }
 
@@ -43,8 +148,13 @@ __global__ void crop_kernel(CropArgs a) {
       img[static_cast<std::size_t>(__ldg(a.rows + y)) * a.mu + __ldg(a.cols + x)];
 }
 
+// Paired loads for fixed tap counts of 3 or more in the bricked order, unless `per_tap`.
 template <FilterKind kKind, int kTaps>
-const void* fn(bool bricked) {
+const void* fn(bool bricked, bool per_tap) {
+  if constexpr (kTaps >= 3) {
+    if (bricked && !per_tap)
+      return reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, true, true>);
+  }
   return bricked ? reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, true>)
                  : reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, false>);
 }
@@ -88,26 +198,26 @@ dim3 crop_grid(const CropArgs& a, int views) {
 
 // Fixed tap counts for the default widths and the common Kaiser-Bessel / sinc widths; other
 // widths use the run-time tap count (weights in local memory: correct, slower).
-const void* slice_kernel_function(const FilterParams& f, bool b) {
+const void* slice_kernel_function(const FilterParams& f, bool b, bool pt) {
   switch (f.kind) {
     case FilterKind::nearest:
-      return fn<FilterKind::nearest, 1>(b);
+      return fn<FilterKind::nearest, 1>(b, pt);
     case FilterKind::trilinear:
-      return fn<FilterKind::trilinear, 2>(b);
+      return fn<FilterKind::trilinear, 2>(b, pt);
     case FilterKind::cubic:
-      return fn<FilterKind::cubic, 4>(b);
+      return fn<FilterKind::cubic, 4>(b, pt);
     case FilterKind::hamming_sinc:
-      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>(b);
-      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>(b);
-      return fn<FilterKind::hamming_sinc, 0>(b);
+      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>(b, pt);
+      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>(b, pt);
+      return fn<FilterKind::hamming_sinc, 0>(b, pt);
     case FilterKind::kaiser_bessel:
-      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b);
-      if (f.taps == 5) return fn<FilterKind::kaiser_bessel, 5>(b);  // the default filter
-      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b);
-      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b);
-      return fn<FilterKind::kaiser_bessel, 0>(b);
+      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b, pt);
+      if (f.taps == 5) return fn<FilterKind::kaiser_bessel, 5>(b, pt);  // the default filter
+      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b, pt);
+      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b, pt);
+      return fn<FilterKind::kaiser_bessel, 0>(b, pt);
   }
-  return fn<FilterKind::kaiser_bessel, 0>(b);
+  return fn<FilterKind::kaiser_bessel, 0>(b, pt);
 }
 
 void launch_brick(math::cf32* spec, std::size_t groups, int row_elems, cudaStream_t s) {
@@ -127,7 +237,7 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
   math::SliceGeometry geom = g;
   const math::SliceGeometry* ptr = geoms;
   void* params[] = {&args, &geom, &ptr};
-  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked), slice_grid(a, views),
+  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads), slice_grid(a, views),
                                   slice_block(a), params, 0, s));
   FVR_CUDA_CHECK_LAUNCH("slice_kernel");
 }
@@ -149,7 +259,7 @@ void with_slice_params(const SliceArgs& a, const math::SliceGeometry& g, Use&& u
   const math::SliceGeometry* ptr = nullptr;
   void* params[] = {&args, &geom, &ptr};
   cudaKernelNodeParams p{};
-  p.func = const_cast<void*>(slice_kernel_function(a.filter, a.bricked));
+  p.func = const_cast<void*>(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads));
   p.gridDim = slice_grid(a, 1);
   p.blockDim = slice_block(a);
   p.sharedMemBytes = 0;
