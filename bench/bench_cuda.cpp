@@ -297,7 +297,8 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
 // view to pageable host memory: direct, and through the page-locked staging image in bands.
 void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
   Sample smp = make_sample(n);
-  std::fprintf(out, "\nSlice launch shapes at N=%d (slice us: single median / batch per view)\n", n);
+  std::fprintf(out, "\nSlice launch shapes at N=%d (slice us: single median / batch per view)\n",
+               n);
   json << "  \"slice_shapes_" << n << "\": [";
   bool first = true;
   const std::vector<Mat3> views = random_views(256, 9);
@@ -692,8 +693,10 @@ int run(int argc, char** argv) {
     const std::size_t image = std::size_t{512} * 512 * sizeof(float);
     detail::HostCopyTimes hc = detail::measure_host_copies(image);
     std::printf("one 512^2 image to the host: pageable %.1f us, page-locked %.1f us, host memcpy "
-                "page-locked -> pageable %.1f us (wall medians)\n",
-                hc.pageable_us, hc.pinned_us, hc.host_memcpy_us);
+                "page-locked -> pageable %.1f us (wall medians); a std::vector's memory type %d, "
+                "page-locked by cudaHostGetFlags: %s\n",
+                hc.pageable_us, hc.pinned_us, hc.host_memcpy_us, hc.pageable_type,
+                hc.pageable_locked ? "yes" : "no");
     json << "  \"host_copy_512\": {\"pageable_us\": " << hc.pageable_us
          << ", \"pinned_us\": " << hc.pinned_us << ", \"host_memcpy_us\": " << hc.host_memcpy_us
          << "},\n";

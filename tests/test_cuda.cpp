@@ -205,6 +205,33 @@ TEST(CudaFourier, BatchesEqualSingleViews) {
       true);
 }
 
+// render() to pageable host memory: the direct copy and the page-locked staging image in 1, 3
+// and 8 bands (uneven: 41 x 37 pixels) give the same bytes as render_device().
+TEST(CudaFourier, HostCopyPathsAgree) {
+  FVR_REQUIRE_GPU();
+  Volume v = test::gaussian_volume({40, 36, 30}, {1, 1, 1});
+  RenderOptions opt;
+  opt.backend = Backend::cuda;
+  opt.detector = {41, 37, 1.0, 1.0};
+  const Mat3 view = rotation_from_azimuth_elevation(30, 20);
+  std::vector<float> expected;
+  for (int bands : {0, 1, 3, 8}) {
+    detail::FourierCudaTuning t;
+    t.host_bands = bands;
+    detail::FourierCuda r(v, opt, t);
+    detail::DeviceFloats d(41 * 37);
+    d.poison();
+    r.render_device(std::span<const Mat3>(&view, 1), d.data());
+    std::vector<float> dev(d.size());
+    d.copy_to_host(dev);
+    std::vector<float> host(dev.size(), std::nanf(""));
+    r.render(view, std::span<float>(host));
+    EXPECT_EQ(host, dev) << bands << " bands";
+    if (expected.empty()) expected = host;
+    EXPECT_EQ(host, expected) << bands << " bands";
+  }
+}
+
 TEST(CudaFourier, ForwardFftModesAgree) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {40, 37, 33};

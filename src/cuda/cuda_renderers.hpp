@@ -55,10 +55,13 @@ struct FourierCudaTuning {
   bool per_tap_loads = false;
   /// Evaluate the filter kernel per tap (kernel_weight) instead of its tap polynomials.
   bool direct_weights = false;
-  /// One view to pageable host memory (render()): through the page-locked staging image in
-  /// this many bands, the host copying one out while the next is in flight; 0: one direct
-  /// cudaMemcpy into the destination (bench/GPU_NOTES.md run 8).
-  int host_bands = 4;
+  /// One view to pageable host memory (render()): 0, one direct cudaMemcpy into the
+  /// destination (the default, the path the GPU runs so far tested); n > 0, through the
+  /// page-locked staging image in n bands, the host copying one out while the next is in
+  /// flight. The parts measured (H200, bench/GPU_NOTES.md run 8) put the staged copy of a 512^2
+  /// image at ~26 + 28 us against 129 us direct; the staged path itself awaits a GPU run
+  /// (test_cuda HostCopyPathsAgree, the bench's "to pageable host memory" section).
+  int host_bands = 0;
 };
 
 /// The memory plan without allocating anything (cuFFT work sizes are asked of cuFFT where a
@@ -174,6 +177,8 @@ double measure_c2r_us(int mu, int mv, int repeats = 50);
 /// page-locked memory, and a host memcpy from page-locked to pageable memory.
 struct HostCopyTimes {
   double pageable_us = 0, pinned_us = 0, host_memcpy_us = 0;
+  int pageable_type = -1;  ///< cudaPointerGetAttributes' memory type of the pageable buffer
+  bool pageable_locked = false;  ///< whether cudaHostGetFlags accepts it (it should not)
 };
 HostCopyTimes measure_host_copies(std::size_t bytes, int repeats = 50);
 

@@ -227,6 +227,12 @@ HostCopyTimes measure_host_copies(std::size_t bytes, int repeats) {
     return us[us.size() / 2];
   };
   HostCopyTimes t;
+  cudaPointerAttributes attr{};
+  if (cudaPointerGetAttributes(&attr, pageable.data()) == cudaSuccess)
+    t.pageable_type = static_cast<int>(attr.type);
+  unsigned flags = 0;
+  t.pageable_locked = cudaHostGetFlags(&flags, pageable.data()) == cudaSuccess;
+  cudaGetLastError();
   t.pageable_us = median_us([&] {
     FVR_CUDA_CHECK(cudaMemcpy(pageable.data(), d.get(), bytes, cudaMemcpyDeviceToHost));
   });

@@ -607,9 +607,11 @@ void FourierCuda::Impl::make_view_resources() {
   slice1.allocate(s.slice_elems, "the slice");
   image1.allocate(s.image_floats, "the image FFT");
   out1.allocate(s.out_floats, "the image");
-  host1 = PinnedBuffer<float>(s.out_floats);
-  for (int b = 0; b < std::clamp(tuning.host_bands, 1, kMaxHostBands); ++b)
-    band_copied.push_back(std::make_unique<Event>(cudaEventDisableTiming));
+  if (tuning.host_bands > 0) {
+    host1 = PinnedBuffer<float>(s.out_floats);
+    for (int b = 0; b < std::min(tuning.host_bands, kMaxHostBands); ++b)
+      band_copied.push_back(std::make_unique<Event>(cudaEventDisableTiming));
+  }
   slices.allocate(static_cast<std::size_t>(batch) * s.slice_elems, "the batch slices");
   images.allocate(static_cast<std::size_t>(batch) * s.image_floats, "the batch image FFTs");
   for (auto& o : outs)
@@ -670,18 +672,24 @@ void FourierCuda::Impl::render_one(ViewGraph& vg, const math::SliceGeometry& g, 
   FVR_CUDA_CHECK(cudaGraphLaunch(vg.exec.get(), stream.get()));
 }
 
-// One image from device memory to `out` (host), after the work queued on the stream. A pageable
-// destination (a NumPy array, a std::vector) is reached through the page-locked staging image:
-// the device copies band b + 1 into it while the host copies band b out, so the host copy hides
-// all but one band of the transfer. A direct pageable copy stages through the driver's own
-// buffers at a fraction of the link's rate (135 us to host against 31 us of device time for a
-// 512^2 view: bench/GPU_NOTES.md, issue 10). A page-locked destination takes one direct copy.
+// One image from device memory to `out` (host), after the work queued on the stream. By
+// default (tuning.host_bands 0) and for page-locked destinations: one direct copy. With
+// host_bands > 0 a pageable destination (a NumPy array, a std::vector) is reached through the
+// page-locked staging image: the device copies band b + 1 into it while the host copies band b
+// out. A direct pageable copy stages through the driver's own buffers at a fraction of the
+// link's rate (a 512^2 image: 129 us, against 26 us into page-locked memory and 28 us of host
+// memcpy; H200, bench/GPU_NOTES.md run 8).
 void FourierCuda::Impl::copy_to_host(const float* d_image, std::span<float> out) {
-  cudaPointerAttributes attr{};
-  const bool pinned = cudaPointerGetAttributes(&attr, out.data()) == cudaSuccess &&
-                      attr.type == cudaMemoryTypeHost;
-  cudaGetLastError();  // older drivers report unregistered memory as an error: not sticky
-  if (pinned || tuning.host_bands <= 0 || out.size() > host1.size()) {
+  // Page-locked (cudaHostAlloc, cudaHostRegister) is what cudaHostGetFlags knows; the memory
+  // type of cudaPointerGetAttributes may call pageable memory "host" where the driver gives the
+  // GPU access to all of it (HMM).
+  auto page_locked = [&] {
+    unsigned flags = 0;
+    const bool yes = cudaHostGetFlags(&flags, out.data()) == cudaSuccess;
+    cudaGetLastError();  // the failure for pageable memory is not sticky; clear it
+    return yes;
+  };
+  if (tuning.host_bands <= 0 || out.size() > host1.size() || page_locked()) {
     FVR_CUDA_CHECK(cudaMemcpyAsync(out.data(), d_image, out.size() * sizeof(float),
                                    cudaMemcpyDeviceToHost, stream.get()));
     stream.synchronize();

@@ -82,7 +82,8 @@ __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
       float rr = 0.f, ii = 0.f;
 #pragma unroll
       for (int k = 0; k < kPairs; ++k) {
-        const int pk = (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
+        const int pk =
+            (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
         const float4 v = __ldg(row + 4 * pk);
         rr = fmaf(w2[2 * k], v.x, rr);
         ii = fmaf(w2[2 * k], v.y, ii);
@@ -237,8 +238,8 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
   math::SliceGeometry geom = g;
   const math::SliceGeometry* ptr = geoms;
   void* params[] = {&args, &geom, &ptr};
-  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads), slice_grid(a, views),
-                                  slice_block(a), params, 0, s));
+  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads),
+                                  slice_grid(a, views), slice_block(a), params, 0, s));
   FVR_CUDA_CHECK_LAUNCH("slice_kernel");
 }
 
