@@ -115,6 +115,8 @@ FVR_HD int kernel_polynomial_weights(const KernelPolynomials& K, float width, fl
   // tap at +w/2 is not visited). The truncated sinc and Kaiser-Bessel do not reach 0 there
   // (Hamming's window ends at 0.08), so the fit's end value would weight one of the two edge
   // taps only: 1e-2 of the peak for sinc:5 on half-integer samples, which axis views hit.
+  // (0 on both edge taps is what kernel_weight() does; the midpoint of the jump, h(w/2)/2 on
+  // each, would be more accurate for even widths: bench/GPU_NOTES.md run 8.)
   if (K.zero_at_edge && x == -1.0f) w[taps - 1] = 0.0f;
   return first;
 }

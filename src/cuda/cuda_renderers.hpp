@@ -48,7 +48,7 @@ struct FourierCudaTuning {
   int batch_views = 0;     ///< views per batch chunk; 0: chosen from the image size
   /// Slice kernel blocks: this many threads along u, 256 in all. 16 x 16 measured best or
   /// equal for trilinear, kb:5 and kb:6 at 512^3 (H200, bench/GPU_NOTES.md run 8: kb:5 66.6 ->
-  /// 62.4 us per view against 32 x 8; 8 ties, 64 and 128 lose up to 25%).
+  /// 62.4 us per view against 32 x 8; 8 ties, 64 and 128 are 5-60% slower).
   int slice_block_x = 16;
   /// Wide filters in the bricked order: one 8-byte load per tap (the reference kernel) instead
   /// of 16-byte pairs (the default; bench/GPU_NOTES.md run 7).
