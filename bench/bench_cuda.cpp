@@ -252,9 +252,10 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
                                               {FilterKind::kaiser_bessel, 5},
                                               {FilterKind::kaiser_bessel, 6},
                                               {FilterKind::kaiser_bessel, 8}})
-   for (int variant : {0, 1, 2}) {
-    // The wide filters run three times: the default kernel (paired 16-byte loads, tap
-    // polynomials), one load per tap, and kernel_weight() per tap instead of the polynomials.
+   for (int variant : {0, 1, 2, 3}) {
+    // The wide filters run four times: the default kernel (paired 16-byte loads, tap
+    // polynomials), one load per tap, kernel_weight() per tap instead of the polynomials, and
+    // the paired loads from the fp16 copy of the spectrum.
     if (variant > 0 && (f.kind == FilterKind::nearest || f.kind == FilterKind::trilinear))
       continue;
     RenderOptions opt;
@@ -263,9 +264,13 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
     detail::FourierCudaTuning tuning;
     tuning.per_tap_loads = variant == 1;
     tuning.direct_weights = variant == 2;
+    tuning.half_spectrum = variant == 3;
     detail::FourierCuda r(smp.volume, opt, tuning);
     const std::string name =
-        filter_name(f) + (variant == 1 ? " per-tap" : variant == 2 ? " direct-w" : "");
+        filter_name(f) + (variant == 1   ? " per-tap"
+                          : variant == 2 ? " direct-w"
+                          : variant == 3 ? " fp16"
+                                         : "");
     double err = accuracy(r, smp.phantom);
     std::vector<Mat3> views = random_views(repeats, 7);
     detail::DeviceFloats d1(static_cast<std::size_t>(r.detector().width) * r.detector().height);
@@ -305,12 +310,15 @@ void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
   for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::kaiser_bessel, 5},
                        FilterSpec{FilterKind::kaiser_bessel, 6}}) {
     std::fprintf(out, "  %-9s", filter_name(f).c_str());
-    for (int bx : {8, 16, 32, 64}) {
+    for (int shape : {8, 16, 32, 64, -16}) {  // -16: 16, from the fp16 spectrum copy
+      const int bx = std::abs(shape);
+      if (shape < 0 && f.kind == FilterKind::trilinear) continue;  // no paired kernel
       RenderOptions opt;
       opt.backend = Backend::cuda;
       opt.filter = f;
       detail::FourierCudaTuning t;
       t.slice_block_x = bx;
+      t.half_spectrum = shape < 0;
       detail::FourierCuda r(smp.volume, opt, t);
       std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
       std::vector<double> sl;
@@ -322,9 +330,12 @@ void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
       r.render_device(views, d.data());
       r.render_device(views, d.data());
       const double batch_us = 1e3 * r.times().slice_ms / static_cast<double>(views.size());
-      std::fprintf(out, "  %3d: %6.1f / %5.2f", bx, 1e3 * stat(sl).median, batch_us);
+      const std::string label = std::to_string(bx) + (shape < 0 ? " fp16" : "");
+      std::fprintf(out, "  %s: %6.1f / %5.2f", label.c_str(), 1e3 * stat(sl).median, batch_us);
       json << (first ? "" : ", ") << "{\"filter\": \"" << filter_name(f)
-           << "\", \"block_x\": " << bx << ", \"slice_us\": " << 1e3 * stat(sl).median
+           << "\", \"block_x\": " << bx << ", \"fp16\": " << (shape < 0 ? "true" : "false")
+
+           << ", \"slice_us\": " << 1e3 * stat(sl).median
            << ", \"batch_slice_us\": " << batch_us << "}";
       first = false;
     }

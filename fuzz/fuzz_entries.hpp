@@ -35,13 +35,24 @@ void check_volume(const char* target, const Volume& v);
 /// exit) and returns the path.
 std::string scratch_file(const std::string& name, std::string_view bytes);
 
+/// How the last input ended: "" when the entry accepted it, else the message of the fvr::Error
+/// that refused it. libFuzzer has no use for it; tests/test_fuzz_regressions.cpp checks each
+/// kept input's outcome with it (with the normal compiler a regression of a memory bug need not
+/// crash, but the refusal that fixed it must stay).
+inline std::string& last_refusal() {
+  static std::string message;
+  return message;
+}
+
 /// Runs `body`; an fvr::Error ends it quietly once its message passed check_message.
 template <typename Body>
 int guarded(const char* target, Body&& body) {
+  last_refusal().clear();
   try {
     body();
   } catch (const Error& e) {
     check_message(target, e.what());
+    last_refusal() = e.what();
   }
   return 0;
 }

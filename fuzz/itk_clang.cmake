@@ -1,8 +1,8 @@
 # Debian's ITK 5.2 headers accept only the compiler family ITK was built with (GCC): with clang,
-# itk_compiler_detection.h stops at "#error Unsupported compiler". For the fuzz build only, a
-# copy patched in the build folder takes ITK's GCC branch for clang too, with GCC 12's feature
-# macros (clang 14 has them all; the ABI is libstdc++'s either way). Nothing in the repository
-# or the system is changed; the header defines only ITK_* macros.
+# itk_compiler_detection.h stops at "#error Unsupported compiler". For clang builds only (the
+# asan and tsan presets), a copy patched in the build folder takes ITK's GCC branch for clang
+# too, with GCC 12's feature macros (clang 14 has them all; the ABI is libstdc++'s either way).
+# Nothing in the repository or the system is changed; the header defines only ITK_* macros.
 set(_itk_dir "")
 foreach(d ${ITK_INCLUDE_DIRS})
   if(NOT _itk_dir AND EXISTS ${d}/itk_compiler_detection.h

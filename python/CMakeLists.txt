@@ -44,6 +44,9 @@ pybind11_add_module(_fvr MODULE NO_EXTRAS src/module.cpp)
 target_include_directories(_fvr PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(_fvr SYSTEM PRIVATE ${FVR_DLPACK_INCLUDE_DIR})
 target_link_libraries(_fvr PRIVATE fvr)
+if(NOT FVR_HAVE_IO)
+  target_compile_definitions(_fvr PRIVATE FVR_PYTHON_IO=0)  # no file formats in this build
+endif()
 target_compile_options(_fvr PRIVATE -Wall -Wextra)
 set_target_properties(_fvr PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FVR_PYTHON_DIR})
 
@@ -60,7 +63,28 @@ endforeach()
 add_custom_target(fvr_python_files ALL DEPENDS ${_fvr_py_outputs})
 add_dependencies(_fvr fvr_python_files)
 
-if(FVR_BUILD_TESTS)
+# cmake --install: the package fvr into Python's dist-packages/site-packages folder, relative to
+# the prefix (Debian: lib/python3.X/dist-packages, on the path for both /usr and /usr/local;
+# elsewhere lib/python3.X/site-packages). FVR_PYTHON_INSTALL_DIR overrides it.
+if(NOT FVR_PYTHON_INSTALL_DIR)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c
+    "import sys, sysconfig; v = sysconfig.get_python_version(); d = 'dist-packages' if any(p.endswith('/dist-packages') for p in sys.path) else 'site-packages'; print('lib/python' + v + '/' + d)"
+    OUTPUT_VARIABLE _fvr_pydir OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _fvr_rc)
+  if(NOT _fvr_rc EQUAL 0 OR NOT _fvr_pydir)
+    set(_fvr_pydir lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages)
+  endif()
+  set(FVR_PYTHON_INSTALL_DIR ${_fvr_pydir} CACHE STRING
+      "Where cmake --install puts the Python package fvr (relative to the prefix)")
+endif()
+install(TARGETS _fvr LIBRARY DESTINATION ${FVR_PYTHON_INSTALL_DIR}/fvr COMPONENT python)
+# For tests/consumer.cmake and the Debian package's Depends (cmake/install.cmake).
+set_target_properties(_fvr PROPERTIES FVR_PYTHON ${Python3_EXECUTABLE}
+                      FVR_PYTHON_INSTALL_DIR ${FVR_PYTHON_INSTALL_DIR}
+                      FVR_PYTHON_VERSION ${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR})
+install(FILES fvr/__init__.py fvr/_fvr.pyi fvr/py.typed
+        DESTINATION ${FVR_PYTHON_INSTALL_DIR}/fvr COMPONENT python)
+
+if(FVR_BUILD_TESTS AND FVR_HAVE_ALL_FORMATS AND FVR_HAVE_CLI)
   # The command-line tool is the tests' independent route to the same renders; the real volumes
   # live beside the repository (FVR_DATA_DIR in the environment overrides, as for the C++ tests).
   add_test(NAME python

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Configures and builds fvr into build/ (Release). Extra arguments go to CMake's configure.
+# Configures and builds fvr into build/ (the release preset of CMakePresets.json). Extra
+# arguments go to CMake's configure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
-cmake --build build -j"$(nproc)"
+cmake --preset release "$@"
+cmake --build --preset release -j"$(nproc)"

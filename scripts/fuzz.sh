@@ -43,13 +43,11 @@ fi
 bash scripts/install-deps.sh  # fvr's own build dependencies (ITK, FFTW, ...)
 
 # ---- build -------------------------------------------------------------------------------------
+# The asan preset (CMakePresets.json): clang, ASan + UBSan, build-fuzz/. The same build holds the
+# tests that scripts/asan-test.sh runs under the sanitizers; only the targets below are built here.
 B=build-fuzz
 mkdir -p "$B"
-CC=clang CXX=clang++ cmake -S . -B "$B" -G Ninja -DFVR_BUILD_FUZZERS=ON \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -g" \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" -DFVR_WITH_CUDA=OFF -DFVR_WITH_VIEWER=OFF \
-  -DFVR_BUILD_PYTHON=OFF -DFVR_BUILD_TESTS=OFF -DFVR_BUILD_BENCH=OFF >"$B/configure.log" 2>&1 ||
-  { cat "$B/configure.log"; exit 2; }
+cmake --preset asan >"$B/configure.log" 2>&1 || { cat "$B/configure.log"; exit 2; }
 grep "fuzz_.* left out" "$B/configure.log" || true
 cmake --build "$B" -j"$(nproc)" --target fuzzers fvr_cli
 built=$(cd "$B/fuzz" && ls fuzz_* 2>/dev/null | grep -v '\.' || true)

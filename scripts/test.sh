@@ -5,4 +5,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh "$@"
-ctest --test-dir build --output-on-failure -j"$(nproc)"
+ctest --preset release -j"$(nproc)"

@@ -1,4 +1,8 @@
-find_package(GTest REQUIRED)
+find_package(GTest)
+if(NOT GTest_FOUND)
+  message(STATUS "fvr: C++ tests left out (GoogleTest not found: libgtest-dev)")
+  return()
+endif()
 include(GoogleTest)
 
 # Real volumes live beside the repository (../shared/data); tests that use them skip with a
@@ -17,12 +21,20 @@ function(fvr_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-include(core.cmake)     # geometry, filters, Fourier renderer accuracy, ray sum
-include(io.cmake)       # formats: reading real volumes, round trips, errors
 include(phantom.cmake)  # analytic phantoms
-include(cli.cmake)      # the fvr command end to end
-include(viewer.cmake)   # fvr view: arcball, mapping shader, display path vs fvr render
-include(fuzz.cmake)     # fuzz regressions, mutation test of the fvr command
+include(threads.cmake)  # renderers made and destroyed from several threads (TSan: scripts/tsan.sh)
+# The other suites read and write files of every format; a build that leaves a format or the
+# fvr command out (FVR_WITH_<NAME>) runs the phantom, thread and consumer tests only.
+if(FVR_HAVE_ALL_FORMATS AND FVR_HAVE_CLI)
+  include(core.cmake)   # geometry, filters, Fourier renderer accuracy, ray sum
+  include(io.cmake)     # formats: reading real volumes, round trips, errors
+  include(cli.cmake)    # the fvr command end to end
+  include(viewer.cmake) # fvr view: arcball, mapping shader, display path vs fvr render
+  include(fuzz.cmake)   # fuzz regressions, mutation test of the fvr command
+else()
+  message(STATUS "fvr: tests of the formats and of the fvr command left out (a format or CLI11 missing)")
+endif()
+include(consumer.cmake) # the installed package, found by a project of its own (tests/consumer)
 if(FVR_HAVE_CUDA)
   include(cuda.cmake)    # CUDA backend against the CPU, analytic projections and itself
 endif()

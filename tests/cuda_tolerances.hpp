@@ -24,4 +24,13 @@ constexpr double kCudaRaycastVsCpu = 1e-5;
 // ulps of each row sum; measured on the GPU: bench/GPU_NOTES.md run 7).
 constexpr double kCudaPairedVsPerTap = 1e-6;
 
+// The fp16 copy of the spectrum (FourierCudaTuning::half_spectrum) against fp32: each element
+// rounds by at most 2^-11 of itself (fp16 has an 11-bit significand; the power-of-two scale is
+// exact), independently, so an image's relative L2 stays below 2^-11 ~ 4.9e-4 unless the sum
+// cancels; 1e-3 is twice that, and the item 2 bound of issue 10 (1e-3 against the converged
+// render) is what the mode must keep. The lower bound says the copy was read at all: fp32
+// rounding alone is 1e-7.
+constexpr double kCudaHalfVsFloat = 1e-3;
+constexpr double kCudaHalfMinDifference = 1e-5;
+
 }  // namespace fvr::test::tol

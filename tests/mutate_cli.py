@@ -7,7 +7,8 @@ when present (copied, never touched), small volumes made with `fvr phantom`, and
 files written here -- applies seeded, deterministic mutations (byte flips and insertions in
 the header, field values replaced by 0, -1, nan, inf, 1e300, huge integers, long strings,
 deleted lines, truncation, garbage) and runs `fvr info` and `fvr render` on each, asserting:
-no signal, no timeout, exit code 0 or 1..127; a failure prints exactly one stderr line that
+no signal, no timeout, exit code 0 or that of a category of bad input, file access or memory
+(3 to 6, fvr --help); a failure prints exactly one stderr line that
 starts with "fvr: error:" and leaves no output and no staging entry; a success prints nothing
 on stderr; the input is never modified; mutations that must fail do; garbage appended after
 the data either fails or reads the same volume as the seed.
@@ -126,6 +127,7 @@ class Seed:
     def __init__(self, fmt, name, main, extra=None, real=False):
         self.fmt, self.name, self.main, self.extra, self.real = fmt, name, main, extra or {}, real
         self.baseline = None  # stdout of `fvr info` on the unmutated seed
+        self.baseline_image = None  # the samples of `fvr render` on it (render_command)
 
 
 def named_data_files(main):
@@ -149,7 +151,9 @@ def named_data_files(main):
     return [value]
 
 
-def make_seeds(fvr, scratch, data_dir, formats):
+def make_seeds(fvr, scratch, data_dir, formats, problems):
+    """Seeds per format; a generated seed that cannot be made is a problem (a finding), not a
+    warning: the format would go untested while the run passes."""
     seeds = {f: [] for f in formats}
     if data_dir and Path(data_dir).is_dir():
         for p in sorted(Path(data_dir).rglob("*")):
@@ -177,7 +181,8 @@ def make_seeds(fvr, scratch, data_dir, formats):
             r = subprocess.run([fvr, "phantom", "shepp-logan", "--size", "12", "-q", "-o", str(out)],
                                capture_output=True, text=True, timeout=60)
             if r.returncode != 0 or not out.exists():
-                print("warning: fvr phantom -o %s failed: %s" % (out.name, r.stderr.strip()))
+                problems.append(("seed_not_made", "fvr phantom -o %s failed: %s" %
+                                 (out.name, r.stderr.strip())))
                 continue
             main = out.read_bytes()
             extra = {n: (gen / n).read_bytes() for n in named_data_files(main)
@@ -385,6 +390,42 @@ def volume_lines(info_out):
     return out
 
 
+def render_command(fvr, name, seed):
+    cmd = [fvr, "render", name, "--size", "16", "-q", "-o", "out.nrrd"]
+    if seed.real:
+        cmd += ["--method", "raycast"]  # real volumes: keep the run cheap
+    return cmd
+
+
+def nrrd_samples(path):
+    """The float32 samples of the attached raw NRRD that `fvr render` writes, read here (no fvr
+    code); None when the file is not that."""
+    try:
+        b = Path(path).read_bytes()
+    except OSError:
+        return None
+    end = b.find(b"\n\n")
+    head = b[:end].decode("latin-1") if end >= 0 else ""
+    if not re.search(r"(?m)^type: *float", head) or not re.search(r"(?m)^encoding: *raw", head):
+        return None
+    order = ">" if re.search(r"(?m)^endian: *big", head) else "<"
+    data = b[end + 2:]
+    return struct.unpack(order + "%df" % (len(data) // 4), data[:len(data) // 4 * 4])
+
+
+# Two renders of one volume in two processes may differ in float rounding (FFTW may plan the
+# transforms differently under load); anything above this is another volume.
+SAME_RENDER = 1e-6
+
+
+def same_samples(a, b):
+    if a is None or b is None or len(a) != len(b):
+        return False
+    num = sum((x - y) ** 2 for x, y in zip(a, b))
+    den = sum(y * y for y in b)
+    return num <= SAME_RENDER ** 2 * den
+
+
 def sha(path):
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -398,6 +439,8 @@ def check_run(what, rc, out, err, failures):
         return
     if rc > 127:
         failures.append(("exit_code", "%s exit %d" % (what, rc)))
+    elif rc in (1, 2):  # a damaged file is bad input (3 to 6), never internal (1) or usage (2)
+        failures.append(("exit_code", "%s exit %d: %s" % (what, rc, err.strip()[-200:])))
     if rc != 0:
         lines = err.splitlines()
         if len(lines) != 1 or not lines[0].startswith("fvr: error:"):
@@ -420,7 +463,10 @@ def run_case(fvr, job, seed, main, extra, want_fail, info_only_baseline=False):
     failures = []
     rc, out, err = run([fvr, "info", name], job)
     if info_only_baseline:
-        return rc, out, err
+        image = None
+        if rc == 0 and run(render_command(fvr, name, seed), job)[0] == 0:
+            image = nrrd_samples(job / "out.nrrd")
+        return rc, out, err, image
     check_run("info", rc, out, err, failures)
     if rc == 0 and want_fail:
         failures.append(("exit0_on_broken_input", "info exit 0 on an input that must fail"))
@@ -433,13 +479,16 @@ def run_case(fvr, job, seed, main, extra, want_fail, info_only_baseline=False):
     # the render path has its own checks).
     render = rc == 0 or random.Random(str(job)).random() < 0.1
     if render:
-        cmd = [fvr, "render", name, "--size", "16", "-q", "-o", "out.nrrd"]
-        if seed.real:
-            cmd += ["--method", "raycast"]  # real volumes: keep the run cheap
-        rc2, out2, err2 = run(cmd, job)
+        rc2, out2, err2 = run(render_command(fvr, name, seed), job)
         check_run("render", rc2, out2, err2, failures)
         if rc2 == 0 and want_fail:
             failures.append(("exit0_on_broken_input", "render exit 0 on an input that must fail"))
+        # Garbage after the data that is accepted must leave the volume as it was: its voxels,
+        # not only the header lines info prints (compared above).
+        if rc2 == 0 and want_fail is None and seed.baseline_image is not None and not \
+                same_samples(nrrd_samples(job / "out.nrrd"), seed.baseline_image):
+            failures.append(("garbage_changed_data", "render after appended garbage differs from "
+                             "the seed's render"))
         if rc2 not in (0, None) and (job / "out.nrrd").exists():
             failures.append(("output_left", "render failed but out.nrrd exists"))
     after = {p.relative_to(job).as_posix(): p for p in job.rglob("*")}
@@ -485,22 +534,32 @@ def main():
     if a.data and Path(a.data).is_dir():
         data_sums = {p: sha(p) for p in Path(a.data).rglob("*") if p.is_file() and
                      any(p.name.lower().endswith("." + f) for f in FORMATS)}
-    seeds = make_seeds(fvr, scratch, a.data, formats)
+    problems = []
+    seeds = make_seeds(fvr, scratch, a.data, formats, problems)
     seed_sums = {(s.fmt, s.name): hashlib.sha256(s.main).hexdigest()
                  for f in formats for s in seeds[f]}
 
-    # Baselines (the unmutated seeds must read) and the case list.
+    # Baselines (the unmutated seeds must read and render), in parallel, and the case list.
+    def baseline(item):
+        f, k, s = item
+        return run_case(fvr, scratch / "base" / f / str(k), s, s.main, s.extra, None,
+                        info_only_baseline=True)
+
+    all_seeds = [(f, k, s) for f in formats for k, s in enumerate(seeds[f])]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+        baselines = dict(zip([(f, k) for f, k, _ in all_seeds], pool.map(baseline, all_seeds)))
     cases, unreadable = [], []
     for f in formats:
         for k, s in enumerate(seeds[f]):
-            rc, out, err = run_case(fvr, scratch / "base" / f / str(k), s, s.main, s.extra, None,
-                                    info_only_baseline=True)
+            rc, out, err, image = baselines[(f, k)]
+            if rc == 0 and image is None:
+                unreadable.append(("seed_does_not_render", "%s/%s" % (f, s.name)))
             if rc == 0:
-                s.baseline = out
+                s.baseline, s.baseline_image = out, image
             else:
                 unreadable.append(("seed_does_not_read", "%s/%s: %s" % (f, s.name, err.strip())))
         if not seeds[f]:
-            print("warning: no seeds for %s" % f)
+            unreadable.append(("no_seeds", "no seed for format %s: it would go untested" % f))
             continue
         for i in range(a.count) if only is None else [only]:
             cases.append((f, i, seeds[f][i % len(seeds[f])]))
@@ -532,7 +591,7 @@ def main():
                                    "; ".join("%s: %s" % x for x in failures)]) + "\n")
 
     # The seeds and the real data must be unchanged.
-    extra = list(unreadable)
+    extra = list(problems) + list(unreadable)
     for f in formats:
         for s in seeds[f]:
             if hashlib.sha256(s.main).hexdigest() != seed_sums[(s.fmt, s.name)]:

@@ -19,19 +19,22 @@ bad() { echo "FAIL  $1: $2"; fail=$((fail + 1)); }
 
 fresh_out() { rm -rf out; mkdir out; }
 
-# expect_error NAME PATTERN COMMAND...: a non-zero exit, exactly one stderr line
+# The exit codes of the categories (fvr --help, README "Reliability").
+USAGE=2 ARGUMENT=3 FORMAT=4 FILE=5 MEMORY=6 DEVICE=7
+
+# expect_error CODE NAME PATTERN COMMAND...: exit code CODE, exactly one stderr line
 # "fvr: error: ..." containing PATTERN (grep -E, case-insensitive), nothing on stdout and
 # nothing at all left in out/.
 expect_error() {
-  local name=$1 pattern=$2
-  shift 2
+  local code=$1 name=$2 pattern=$3
+  shift 3
   fresh_out
   "$@" >stdout.txt 2>stderr.txt
   local rc=$?
   local lines
   lines=$(wc -l <stderr.txt)
-  if [ $rc -eq 0 ]; then
-    bad "$name" "exit code 0"
+  if [ $rc -ne "$code" ]; then
+    bad "$name" "exit code $rc, expected $code: $(head -c 300 stderr.txt)"
   elif [ "$lines" -ne 1 ] || ! grep -q '^fvr: error: ' stderr.txt; then
     bad "$name" "stderr is not one error line: $(head -c 300 stderr.txt)"
   elif ! grep -qiE "$pattern" stderr.txt; then
@@ -86,41 +89,60 @@ fi
 sum_before=$(sha256sum in/p.nrrd | cut -d' ' -f1)
 
 # ---- errors: one line, non-zero exit, no output ----------------------------------------------
-expect_error "missing input file" "nope" "$FVR" render in/nope.nrrd -o out/a.png
+expect_error $FILE "missing input file" "nope" "$FVR" render in/nope.nrrd -o out/a.png
 if [ "$(id -u)" -ne 0 ]; then
   cp in/p.nrrd in/locked.nrrd && chmod 000 in/locked.nrrd
-  expect_error "unreadable input file" "locked" "$FVR" render in/locked.nrrd -o out/a.png
+  expect_error $FILE "unreadable input file" "locked" "$FVR" render in/locked.nrrd -o out/a.png
   chmod 644 in/locked.nrrd
 else
   echo "skip  unreadable input file (running as root, which reads anyway)"
 fi
-expect_error "folder without DICOM" "dicom" "$FVR" render in/no_dicom -o out/a.png
-expect_error "unknown input extension" "xyz" "$FVR" render in/volume.xyz -o out/a.png
-expect_error "unknown output extension" "extension" "$FVR" render phantom:gaussians:32 -o out/a.xyz
-expect_error "raw size mismatch" "bytes" "$FVR" render in/short.raw --raw-dims 4,4,4 -o out/a.png
-expect_error "zero raw dims" "positive" "$FVR" render in/good.raw --raw-dims 0,4,4 -o out/a.png
-expect_error "negative raw dims" "positive" "$FVR" render in/good.raw --raw-dims 4,-4,4 -o out/a.png
-expect_error "bad raw type" "type" "$FVR" render in/good.raw --raw-dims 4,4,4 --raw-type float16 -o out/a.png
-expect_error "NaN voxels" "nan" "$FVR" render in/nan.raw --raw-dims 4,4,4 -o out/a.png
-expect_error "volume too big for memory" "memory" env FVR_MEMORY_LIMIT=1000 "$FVR" render phantom:gaussians:64 -o out/a.png
-expect_error "non-orthonormal rotation" "orthonormal" "$FVR" render phantom:gaussians:32 --rotations in/skewed.txt -o out/a.png
-expect_error "rotation with det -1" "determinant" "$FVR" render phantom:gaussians:32 --rotations in/reflection.txt -o out/a.png
-expect_error "output folder missing" "not exist" "$FVR" render phantom:gaussians:32 -o out/missing/a.png
-expect_error "numbered outputs, folder missing" "not exist" "$FVR" render phantom:gaussians:32 --turntable 3 -o out/missing/t.png
-expect_error "bad filter name" "filter" "$FVR" render phantom:gaussians:32 --filter bogus -o out/a.png
-expect_error "bad --pad value" "pad" "$FVR" render phantom:gaussians:32 --pad 0.5 -o out/a.png
-expect_error "non-numeric --pad" "pad" "$FVR" render phantom:gaussians:32 --pad abc -o out/a.png
-expect_error "bad --view" "view" "$FVR" render phantom:gaussians:32 --view 30 -o out/a.png
-expect_error "bad --axis" "axis" "$FVR" render phantom:gaussians:32 --axis w -o out/a.png
-expect_error "bad --spectrum-order" "spectrum order" "$FVR" render phantom:gaussians:32 --spectrum-order diagonal -o out/a.png
-expect_error "bad --map" "map" "$FVR" render phantom:gaussians:32 --map bogus -o out/a.png
-expect_error "unknown phantom" "phantom" "$FVR" render phantom:cube:16 -o out/a.png
-expect_error "unknown option" "bogus" "$FVR" render --bogus -o out/a.png
-expect_error "phantom without -o" "output" "$FVR" phantom gaussians
-expect_error "bench with bad size" "sizes" "$FVR" bench --sizes 32,x --json out/b.json
+expect_error $FORMAT "folder without DICOM" "dicom" "$FVR" render in/no_dicom -o out/a.png
+expect_error $FORMAT "unknown input extension" "xyz" "$FVR" render in/volume.xyz -o out/a.png
+expect_error $ARGUMENT "unknown output extension" "extension" "$FVR" render phantom:gaussians:32 -o out/a.xyz
+expect_error $FORMAT "raw size mismatch" "bytes" "$FVR" render in/short.raw --raw-dims 4,4,4 -o out/a.png
+expect_error $ARGUMENT "zero raw dims" "positive" "$FVR" render in/good.raw --raw-dims 0,4,4 -o out/a.png
+expect_error $ARGUMENT "negative raw dims" "positive" "$FVR" render in/good.raw --raw-dims 4,-4,4 -o out/a.png
+expect_error $ARGUMENT "bad raw type" "type" "$FVR" render in/good.raw --raw-dims 4,4,4 --raw-type float16 -o out/a.png
+expect_error $FORMAT "NaN voxels" "nan" "$FVR" render in/nan.raw --raw-dims 4,4,4 -o out/a.png
+expect_error $MEMORY "volume too big for memory" "memory" env FVR_MEMORY_LIMIT=1000 "$FVR" render phantom:gaussians:64 -o out/a.png
+expect_error $FORMAT "non-orthonormal rotation" "orthonormal" "$FVR" render phantom:gaussians:32 --rotations in/skewed.txt -o out/a.png
+expect_error $FORMAT "rotation with det -1" "determinant" "$FVR" render phantom:gaussians:32 --rotations in/reflection.txt -o out/a.png
+expect_error $FILE "output folder missing" "not exist" "$FVR" render phantom:gaussians:32 -o out/missing/a.png
+expect_error $FILE "numbered outputs, folder missing" "not exist" "$FVR" render phantom:gaussians:32 --turntable 3 -o out/missing/t.png
+expect_error $ARGUMENT "bad filter name" "filter" "$FVR" render phantom:gaussians:32 --filter bogus -o out/a.png
+expect_error $ARGUMENT "bad --pad value" "pad" "$FVR" render phantom:gaussians:32 --pad 0.5 -o out/a.png
+expect_error $USAGE "non-numeric --pad" "pad" "$FVR" render phantom:gaussians:32 --pad abc -o out/a.png
+expect_error $ARGUMENT "bad --view" "view" "$FVR" render phantom:gaussians:32 --view 30 -o out/a.png
+expect_error $ARGUMENT "bad --axis" "axis" "$FVR" render phantom:gaussians:32 --axis w -o out/a.png
+expect_error $ARGUMENT "bad --spectrum-order" "spectrum order" "$FVR" render phantom:gaussians:32 --spectrum-order diagonal -o out/a.png
+expect_error $ARGUMENT "bad --map" "map" "$FVR" render phantom:gaussians:32 --map bogus -o out/a.png
+expect_error $ARGUMENT "unknown phantom" "phantom" "$FVR" render phantom:cube:16 -o out/a.png
+expect_error $USAGE "unknown option" "bogus" "$FVR" render --bogus -o out/a.png
+expect_error $USAGE "phantom without -o" "output" "$FVR" phantom gaussians
+expect_error $ARGUMENT "bench with bad size" "sizes" "$FVR" bench --sizes 32,x --json out/b.json
 cp in/p.nrrd in/same.nrrd
-expect_error "output is the input" "input" "$FVR" render in/same.nrrd -o in/same.nrrd
+expect_error $FILE "output is the input" "input" "$FVR" render in/same.nrrd -o in/same.nrrd
 if cmp -s in/p.nrrd in/same.nrrd; then ok "input kept when output names it"; else bad "input kept when output names it" "in/same.nrrd changed"; fi
+
+# ---- each category of error from a real failing input, with its exit code ---------------------
+expect_error $ARGUMENT "--threads out of range" "threads" "$FVR" render phantom:gaussians:32 --threads 2000 -o out/a.png
+expect_error $ARGUMENT "--centre not finite" "centre" "$FVR" render phantom:gaussians:32 --centre 1e300,0,0 -o out/a.png
+head -c 2000 in/p.nrrd >in/cut.nrrd
+expect_error $FORMAT "truncated NRRD" "cut.nrrd" "$FVR" render in/cut.nrrd -o out/a.png
+touch in/notafolder
+expect_error $FILE "output below a plain file" "notafolder" "$FVR" render phantom:gaussians:32 -o in/notafolder/a.png
+expect_error $MEMORY "spectrum too big for memory" "memory" env FVR_MEMORY_LIMIT=300000 "$FVR" render in/p.nrrd -o out/a.png
+if "$FVR" info in/p.nrrd 2>/dev/null | grep -q "cuda: *available"; then
+  echo "skip  cuda backend without a GPU (a GPU is present)"
+else
+  expect_error $DEVICE "cuda backend without a GPU" "cuda|gpu" "$FVR" render phantom:gaussians:32 --backend cuda -o out/a.png
+fi
+if "$FVR" --help 2>/dev/null | grep -q "^Exit codes:" && "$FVR" --help | grep -qE "^ +$DEVICE +device fault"; then
+  ok "fvr --help lists the exit codes"
+else
+  bad "fvr --help lists the exit codes" "$("$FVR" --help 2>&1 | tail -12)"
+fi
 
 # ---- successes --------------------------------------------------------------------------------
 fresh_out

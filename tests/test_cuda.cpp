@@ -130,6 +130,12 @@ TEST(CudaFourier, GeometryMatchesCpuAndAnalyticProjections) {
     EXPECT_LE(e, test::tol::kCudaVsCpu) << "detector " << c.det.width << "x" << c.det.height;
     opt.backend = Backend::cuda;
     auto r = make_renderer(v, opt);
+    // The detector asked for (resolved where fields are left at 0), not only the CPU's.
+    const Detector want = resolve_detector(c.det, v);
+    EXPECT_EQ(r->detector().width, want.width);
+    EXPECT_EQ(r->detector().height, want.height);
+    EXPECT_DOUBLE_EQ(r->detector().du, want.du);
+    EXPECT_DOUBLE_EQ(r->detector().dv, want.dv);
     const Vec3 centre_phys = test::centre_offset(dims, spacing, c.centre);
     for (const Mat3& view : oblique_views()) {
       Image img = r->render(view);
@@ -200,9 +206,8 @@ TEST(CudaFourier, BatchesEqualSingleViews) {
   d1.copy_to_host(one);
   EXPECT_EQ(test::rel_l2(one, r.render(views[3]).pixels), 0.0);
   // render() after a device render still writes its own buffer.
-  EXPECT_EQ(
-      test::rel_l2(r.render(views[5]).pixels, view_of(stack, 5)) <= test::tol::kCudaBatchVsSingle,
-      true);
+  EXPECT_LE(test::rel_l2(r.render(views[5]).pixels, view_of(stack, 5)),
+            test::tol::kCudaBatchVsSingle);
 }
 
 // render() to pageable host memory: the direct copy and the page-locked staging image in 1, 3
@@ -353,6 +358,50 @@ TEST(CudaFourier, PairedLoadsEqualPerTapLoads) {
   }
 }
 
+// The fp16 spectrum copy: close to fp32 on box-filling random content (a flat spectrum, the
+// hardest case for a relative rounding) and on a phantom against its analytic projection.
+TEST(CudaFourier, HalfSpectrumCloseToFloat) {
+  FVR_REQUIRE_GPU();
+  const Dims3 dims = {48, 44, 40};  // the Gaussians need 4 sigma inside the box
+  const Vec3 spacing = {1.0, 1.2, 0.9};
+  Volume noise = random_volume(dims, spacing, 12);
+  Phantom ph = gaussian_phantom(dims, spacing);
+  Volume smooth = sample_phantom(ph, dims, spacing);
+  std::vector<Mat3> views = oblique_views();
+  views.push_back(rotation_x(0));
+  views.push_back(rotation_from_azimuth_elevation(90, 0));
+  for (const FilterSpec& f : std::vector<FilterSpec>{{FilterKind::cubic},
+                                                     {FilterKind::kaiser_bessel, 5},
+                                                     {FilterKind::kaiser_bessel, 6}}) {
+    RenderOptions opt;
+    opt.backend = Backend::cuda;
+    opt.filter = f;
+    opt.spectrum_order = SpectrumOrder::bricked;
+    detail::FourierCudaTuning half;
+    half.half_spectrum = true;
+    for (const Volume* v : {&noise, &smooth}) {
+      detail::FourierCuda ref(*v, opt);
+      detail::FourierCuda h(*v, opt, half);
+      ASSERT_NE(h.description().find("bricked"), std::string::npos);
+      ASSERT_GT(h.device_memory().half, 0u);
+      const std::vector<float> a = render_views(h, views);
+      const double e = test::rel_l2(a, render_views(ref, views));
+      std::printf("fp16 vs fp32 spectrum, %s, %s: %.2e\n", filter_name(f).c_str(),
+                  v == &noise ? "random" : "gaussians", e);
+      EXPECT_LE(e, test::tol::kCudaHalfVsFloat) << filter_name(f);
+      EXPECT_GE(e, test::tol::kCudaHalfMinDifference) << filter_name(f);
+      if (v == &smooth) {
+        for (const Mat3& view : views) {
+          Image img = h.render(view);
+          const double ea =
+              test::rel_l2(img.pixels, analytic_projection(ph, view, h.detector()).pixels);
+          EXPECT_LE(ea, test::tol::kCudaHalfVsFloat) << filter_name(f) << " vs analytic";
+        }
+      }
+    }
+  }
+}
+
 TEST(CudaRaycast, MatchesCpuAndAnalyticProjections) {
   FVR_REQUIRE_GPU();
   const Dims3 dims = {48, 44, 40};
@@ -414,8 +463,12 @@ TEST(CudaMemory, DeviceMemoryIsCheckedBeforeAllocating) {
   // Nothing was left behind: the same renderers now build and render.
   opt.method = Method::fourier;
   auto r = make_renderer(v, opt);
-  Image img = r->render(rotation_from_azimuth_elevation(10, 10));
-  EXPECT_TRUE(std::isfinite(img.pixels[img.pixels.size() / 2]));
+  const Mat3 view = rotation_from_azimuth_elevation(10, 10);
+  RenderOptions cpu = opt;
+  cpu.backend = Backend::cpu;
+  cpu.threads = 2;
+  EXPECT_LE(test::rel_l2(r->render(view).pixels, make_renderer(v, cpu)->render(view).pixels),
+            test::tol::kCudaVsCpu);
   auto* f = dynamic_cast<detail::FourierCuda*>(r.get());
   ASSERT_NE(f, nullptr);
   EXPECT_EQ(f->device_memory().spectrum, m.spectrum_bytes);
@@ -495,10 +548,17 @@ TEST(CudaSanitizer, SmallCase) {
   tuning.prepare = detail::PrepareMode::plain_3d;
   opt.filter = {FilterKind::trilinear};
   detail::FourierCuda p(v, opt, tuning);
-  p.render(views[2]);
+  RenderOptions cpu = opt;
+  cpu.backend = Backend::cpu;
+  cpu.threads = 2;
+  EXPECT_LE(test::rel_l2(p.render(views[2]).pixels, make_renderer(v, cpu)->render(views[2]).pixels),
+            test::tol::kCudaVsCpu);
   opt.method = Method::raycast;
+  cpu.method = Method::raycast;
   auto ray = make_renderer(v, opt);
-  ray->render(views[0]);
+  EXPECT_LE(test::rel_l2(ray->render(views[0]).pixels,
+                         make_renderer(v, cpu)->render(views[0]).pixels),
+            test::tol::kCudaRaycastVsCpu);
 }
 
 }  // namespace

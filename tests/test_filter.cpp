@@ -2,25 +2,87 @@
 // kernels' basic properties.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "common/filter_math.hpp"
 #include "fvr/error.hpp"
 #include "fvr/filter.hpp"
+#include "tolerances.hpp"
 
 namespace fvr {
 namespace {
 
+// Si(z) = int_0^z sin(t) / t dt by composite 5-point Gauss-Legendre on panels of at most 1/4:
+// the integrand is entire, so the rule is exact to rounding (its error term is ~1e-19 a panel).
+double sine_integral(double z) {
+  const double a = std::sqrt(5.0 - 2.0 * std::sqrt(10.0 / 7.0)) / 3.0,
+               b = std::sqrt(5.0 + 2.0 * std::sqrt(10.0 / 7.0)) / 3.0;
+  const double nodes[5] = {-b, -a, 0.0, a, b};
+  const double weights[5] = {(322.0 - 13.0 * std::sqrt(70.0)) / 900.0,
+                             (322.0 + 13.0 * std::sqrt(70.0)) / 900.0, 128.0 / 225.0,
+                             (322.0 + 13.0 * std::sqrt(70.0)) / 900.0,
+                             (322.0 - 13.0 * std::sqrt(70.0)) / 900.0};
+  const int panels = std::max(1, static_cast<int>(std::ceil(std::fabs(z) * 4.0)));
+  const double h = z / panels;
+  double sum = 0.0;
+  for (int p = 0; p < panels; ++p)
+    for (int i = 0; i < 5; ++i) {
+      const double t = (p + 0.5 + 0.5 * nodes[i]) * h;
+      sum += weights[i] * (t == 0.0 ? 1.0 : std::sin(t) / t);
+    }
+  return 0.5 * h * sum;
+}
+
+// The Hamming-windowed sinc's transform in closed form, independent of the code's Simpson rule
+// (kernel_transform_numeric, which is what the code uses for it): h(t) = sinc(t) g(t), g the
+// window 0.54 + 0.46 cos(2 pi t / w) cut to |t| < w/2, so H = rect * G with
+// G(s) = w [0.54 sinc(w s) + 0.23 sinc(w s - 1) + 0.23 sinc(w s + 1)]; the integral of
+// w sinc(w s + c) over s in [x - 1/2, x + 1/2] is [Si(pi (w s + c))] / pi between those ends.
+double hamming_sinc_transform(double w, double x) {
+  const double pi = math::kPi;
+  double h = 0.0;
+  for (const auto& [amp, c] : {std::pair{0.54, 0.0}, std::pair{0.23, -1.0}, std::pair{0.23, 1.0}})
+    h += amp * (sine_integral(pi * (w * (x + 0.5) + c)) - sine_integral(pi * (w * (x - 0.5) + c)));
+  return h / pi;
+}
+
 TEST(Filter, ClosedFormTransformsMatchQuadrature) {
+  double worst = 0;
   for (FilterKind k : all_filter_kinds()) {
+    if (k == FilterKind::hamming_sinc) continue;  // its "closed form" is this quadrature: below
     FilterParams f = resolve_filter(FilterSpec{k}, 2.0);
     for (double x : {0.0, 0.1, 0.25, 0.4, 0.5, 0.75, 1.0}) {
       double closed = math::kernel_transform(f, x);
       double numeric = math::kernel_transform_numeric(f, x, 20000);
-      EXPECT_NEAR(closed, numeric, 2e-6 * std::max(1.0, std::fabs(numeric)))
+      worst = std::max(worst, std::fabs(closed - numeric) / std::max(1.0, std::fabs(numeric)));
+      EXPECT_NEAR(closed, numeric,
+                  test::tol::kFilterTransformQuadrature * std::max(1.0, std::fabs(numeric)))
           << filter_name(FilterSpec{k}) << " at x=" << x;
     }
   }
+  std::printf("closed forms vs Simpson's rule (20000 intervals): worst %.2e\n", worst);
+}
+
+// The windowed sinc has no closed form in the code: kernel_transform is Simpson's rule there,
+// and the pre-compensation divides by it. Against the sine-integral form, at widths that put
+// the truncation on and off the integer grid.
+TEST(Filter, WindowedSincTransformMatchesItsClosedForm) {
+  EXPECT_NEAR(sine_integral(1.0), 0.946083070367183015, 1e-15);  // Abramowitz & Stegun 5.2
+  EXPECT_NEAR(sine_integral(10.0), 1.658347594218874050, 1e-14);
+  double worst = 0;
+  for (double w : {5.0, 7.0, 4.5}) {
+    const FilterParams f = resolve_filter(FilterSpec{FilterKind::hamming_sinc, w}, 2.0);
+    for (double x : {0.0, 0.1, 0.25, 0.4, 0.5, 0.75, 1.0}) {
+      const double exact = hamming_sinc_transform(w, x);
+      const double code = math::kernel_transform(f, x);
+      worst = std::max(worst, std::fabs(code - exact));
+      EXPECT_NEAR(code, exact, test::tol::kWindowedSincTransform) << "sinc:" << w << " at x=" << x;
+    }
+  }
+  std::printf("windowed sinc: kernel_transform vs sine integrals, worst %.2e\n", worst);
 }
 
 TEST(Filter, FloatKernelsMatchDoubleKernels) {

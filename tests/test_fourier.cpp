@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <type_traits>
@@ -169,6 +170,17 @@ TEST_F(GaussianAccuracy, EveryFilterImprovesWithPadding) {
   }
 }
 
+// The renderer's detector is the one asked for (the default: resolve_detector's, which
+// Geometry.DetectorDefaultsCoverTheLargestExtent checks by hand). The analytic references take
+// the renderer's detector, so without this a renderer that ignored the request would pass.
+void expect_requested_detector(const Renderer& r, const Detector& asked, const Volume& v) {
+  const Detector want = asked.width > 0 ? asked : resolve_detector(Detector{}, v);
+  EXPECT_EQ(r.detector().width, want.width);
+  EXPECT_EQ(r.detector().height, want.height);
+  EXPECT_DOUBLE_EQ(r.detector().du, want.du);
+  EXPECT_DOUBLE_EQ(r.detector().dv, want.dv);
+}
+
 // Geometry against the analytic projection: anisotropic spacing, odd non-cubic dims, a
 // detector of its own size and pixel spacing, and a rotation centre off the grid.
 TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
@@ -182,10 +194,12 @@ TEST(FourierCpu, GeometryMatchesAnalyticProjections) {
     opt.detector = c.det;
     opt.centre = c.centre;
     auto r = make_renderer(v, opt);
+    expect_requested_detector(*r, c.det, v);
     const Vec3 centre_phys = test::centre_offset(dims, spacing, c.centre);
     for (const Mat3& view : oblique_views()) {
       Image img = r->render(view);
       ASSERT_EQ(img.width, r->detector().width);
+      ASSERT_EQ(img.height, r->detector().height);
       Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
       EXPECT_LE(test::rel_l2(img.pixels, ref.pixels), test::tol::kGeometryKaiserBessel)
           << "detector " << r->detector().width << "x" << r->detector().height;
@@ -206,11 +220,27 @@ TEST(FourierCpu, CentreOutsideTheVolume) {
   opt.centre = Vec3{20, 18.5, -3};
   opt.detector = {96, 96, 1, 1};
   auto r = make_renderer(v, opt);
+  expect_requested_detector(*r, opt.detector, v);
   const Vec3 centre_phys = {0, -1.5, -23};
   for (const Mat3& view : oblique_views()) {
     Image ref = analytic_projection(ph, view, r->detector(), centre_phys);
     EXPECT_LE(test::rel_l2(r->render(view).pixels, ref.pixels), test::tol::kGeometryKaiserBessel);
   }
+}
+
+// The stage times of one view: each stage measured, and the call spans its stages.
+TEST(FourierCpu, StageTimesAreMeasured) {
+  const Volume v = random_volume({16, 16, 16}, {1, 1, 1}, 9);
+  auto r = make_renderer(v, RenderOptions{});
+  r->render(rotation_from_azimuth_elevation(20, 30));
+  const StageTimes t = r->times();
+  EXPECT_EQ(t.upload_ms, 0.0);  // no device
+  EXPECT_GT(t.prepare_ms, 0);
+  EXPECT_GT(t.fft3d_ms, 0);
+  EXPECT_GT(t.slice_ms, 0);
+  EXPECT_GT(t.ifft2d_ms, 0);
+  EXPECT_GT(t.crop_ms, 0);
+  EXPECT_GE(t.total_ms, (t.slice_ms + t.ifft2d_ms + t.crop_ms) * (1 - 1e-9));
 }
 
 TEST(FourierCpu, BatchEqualsSingleViews) {
@@ -248,14 +278,19 @@ TEST(RaycastCpu, MatchesAnalyticProjections) {
 
 // FVR against the ray sum on real volumes: both are line integrals of the same samples, under
 // different interpolation models (band-limited vs trilinear).
+// A missing volume is skipped on its own (the others still run); the test skips only when none
+// is there.
 TEST(FourierCpu, AgreesWithRaySumOnRealVolumes) {
+  int tested = 0;
   for (const char* rel : {"sim_iron_protein/ironProt.vtk", "ct_tooth/tooth.nrrd",
                           "ct_head_vtk_quarter/quarter.nhdr"}) {
     std::string dir = test::data_dir();
     std::string path = dir.empty() ? "" : dir + "/" + rel;
     if (dir.empty() || !std::filesystem::exists(path)) {
-      GTEST_SKIP() << "real volume " << rel << " not found (shared data absent)";
+      std::printf("real volume %s not found (shared data absent): not tested\n", rel);
+      continue;
     }
+    ++tested;
     Volume v = read_volume(path);
     RenderOptions fo;
     fo.filter = {FilterKind::kaiser_bessel, 6};
@@ -269,6 +304,7 @@ TEST(FourierCpu, AgreesWithRaySumOnRealVolumes) {
       EXPECT_LE(err, test::tol::kFourierVsRaySumReal) << rel;
     }
   }
+  if (tested == 0) GTEST_SKIP() << "real volumes not found (shared data absent)";
 }
 
 // The slice loop built for AVX2 + FMA (fourier_cpu.cpp) against the x86-64 baseline build of the

@@ -1,7 +1,10 @@
 // Replays every file under tests/fuzz/<target>/ through the entry function of that fuzz target
 // (fuzz/entry_*.cpp, the code the libFuzzer driver runs), built with the normal compiler:
-// each input must end normally or with an fvr::Error of one line, within 20 s. Each input runs
-// in a child process, so that a crash or a hang names its file. Then the bounds the fuzzed parsers
+// each input must end normally or with an fvr::Error of one line, within 20 s, and with the
+// outcome its fix gave it: refused for the reason listed below (kExpected), or accepted. Without
+// the sanitizers a heap overflow that comes back need not crash, so the crash check alone could
+// not fail for most of these inputs; the refusal that fixed each one can. Each input runs in a
+// child process, so that a crash or a hang names its file. Then the bounds the fuzzed parsers
 // promise: what they must refuse, and with which error.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -29,25 +32,37 @@ namespace fs = std::filesystem;
 using Entry = int (*)(const std::uint8_t*, std::size_t);
 constexpr int kTimeoutS = 20;
 
+// How one input ended.
+struct Outcome {
+  std::string problem;  // "" when the entry ended normally, else what went wrong
+  bool refused = false;  // it ended with an fvr::Error (fvr::fuzz::last_refusal)
+  std::string message;   // that error's message
+};
+
 // Runs one input in a child process, so that a crash or a hang fails that file (named) and
-// the replay goes on. Returns "" when the entry ended normally, else what went wrong.
-std::string run_isolated(Entry entry, const std::vector<char>& bytes) {
+// the replay goes on.
+Outcome run_isolated(Entry entry, const std::vector<char>& bytes) {
   int fds[2];
-  if (::pipe(fds) != 0) return "pipe failed";
+  if (::pipe(fds) != 0) return {"pipe failed"};
   const pid_t pid = ::fork();
-  if (pid < 0) return "fork failed";
+  if (pid < 0) return {"fork failed"};
   if (pid == 0) {
     ::close(fds[0]);
-    std::string what;
+    std::string what;  // "A" accepted, "R<message>" refused, else the escape
+    int code = 0;
     try {
       entry(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+      const std::string& refusal = fvr::fuzz::last_refusal();
+      what = refusal.empty() ? "A" : "R" + refusal;
     } catch (const std::exception& e) {
       what = std::string("escaped: ") + e.what();
+      code = 3;
     } catch (...) {
       what = "escaped: an unknown exception";
+      code = 3;
     }
-    if (!what.empty() && ::write(fds[1], what.data(), what.size()) < 0) _exit(4);
-    _exit(what.empty() ? 0 : 3);
+    if (::write(fds[1], what.data(), what.size()) < 0) _exit(4);
+    _exit(code);
   }
   ::close(fds[1]);
   int status = 0;
@@ -64,10 +79,87 @@ std::string run_isolated(Entry entry, const std::vector<char>& bytes) {
   char buf[512];
   for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) what.append(buf, n);
   ::close(fds[0]);
-  if (!done) return "did not finish in " + std::to_string(kTimeoutS) + " s";
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + strsignal(WTERMSIG(status));
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  return what.empty() ? "exit status " + std::to_string(WEXITSTATUS(status)) : what;
+  if (!done) return {"did not finish in " + std::to_string(kTimeoutS) + " s"};
+  if (WIFSIGNALED(status)) return {std::string("killed by signal ") + strsignal(WTERMSIG(status))};
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && !what.empty() &&
+      (what[0] == 'A' || what[0] == 'R'))
+    return {"", what[0] == 'R', what.substr(1)};
+  return {what.empty() ? "exit status " + std::to_string(WEXITSTATUS(status)) : what};
+}
+
+// The outcome each kept input must have: refused with a message holding `refusal`, or accepted
+// (refusal == nullptr). An input not listed must be refused, for any reason: each one crashed
+// or broke a parser once and is malformed. Found by replaying them (the reason of the fix).
+struct Expected {
+  const char* target;
+  const char* file;
+  const char* refusal;
+};
+constexpr Expected kExpected[] = {
+    // fvr's VTI reader: the zlib block sizes whose sum wrapped around 2^64 (a heap overflow).
+    {"fuzz_vti", "hostile_heap_overflow_zlib_u64_wrap.vti", "zlib block sizes overflow"},
+    {"fuzz_vti", "hostile_spacing1e300.vti", "voxel spacing 1e+300"},
+    {"fuzz_raw", "bounds_dims_product_overflow", "are too large"},
+    {"fuzz_raw", "bounds_header_longer_than_file", "60000 header bytes"},
+    {"fuzz_raw", "bounds_nan_voxel", "NaN or infinite"},
+    {"fuzz_raw", "bounds_negative_dim", "are not all positive"},
+    {"fuzz_raw", "bounds_spacing_1e-300", "voxel spacing 1e-300"},
+    {"fuzz_raw", "bounds_spacing_1e300", "voxel spacing 1e+300"},
+    {"fuzz_raw", "bounds_spacing_inf", "voxel spacing inf"},
+    {"fuzz_raw", "bounds_spacing_nan", "voxel spacing nan"},
+    {"fuzz_raw", "bounds_spacing_zero", "voxel spacing 0"},
+    {"fuzz_rotations", "bounds_huge_digits", "not a finite number"},
+    {"fuzz_rotations", "bounds_long_line", "longer than 4096"},
+    {"fuzz_rotations", "bounds_nan_inf", "not a finite number: 'nan'"},
+    {"fuzz_rotations", "bounds_nul_in_number", "not a finite number"},
+    {"fuzz_rotations", "bounds_reflection", "determinant -1"},
+    // The option parsers once echoed newlines into their messages: still refused, on one line.
+    {"fuzz_options", "cli_parse_integers_newline_in_message", "is not an integer"},
+    {"fuzz_options", "cli_parse_number_newline_in_message", "is not a finite number"},
+    {"fuzz_options", "cli_parse_numbers_newline_in_message", "expected 3 to 6 numbers"},
+    {"fuzz_options", "cli_size_option_newline_in_message", "--size: "},
+    {"fuzz_options", "parse_backend_newline_in_message", "unknown backend"},
+    {"fuzz_options", "parse_method_newline_in_message", "unknown method"},
+    {"fuzz_options", "parse_spectrum_order_newline_in_message", "unknown spectrum order"},
+    // The shared hostile files, as each target sees them, and the crashes the targets found.
+    {"fuzz_header_check", "hostile_hang_ndims_minus1", "NDims is -1"},
+    {"fuzz_header_check", "hostile_ndims0_heap_corruption", "NDims is 0"},
+    {"fuzz_header_check", "hostile_segv_spacing1e300", "spacings[1] is 1e+300"},
+    {"fuzz_header_check", "hostile_sigfpe_datafile_pattern_step0", "has step 0"},
+    {"fuzz_header_check", "hostile_spacing1e308_render_segv", "ElementSpacing[1] is 1e+308"},
+    {"fuzz_header_check", "hostile_stack_overflow_nrrd_long_line", "5000 characters long"},
+    {"fuzz_header_check", "hostile_stack_smash_vtk_long_scalars_type_4k", "SCALARS type is 413"},
+    {"fuzz_header_check", "hostile_truncated_data_zero_filled", "holds 512 bytes"},
+    {"fuzz_header_check", "hostile_uninit_datafile_pattern_min_gt_max", "min 3 greater than max 1"},
+    {"fuzz_header_check", "nifti_srow_3e38_itk_hang", "length of sform column 1 is 3e+38"},
+    // The header of quarter.nhdr without its data: the type check that once read a dangling
+    // temporary must still find int16 (the data is then missing).
+    {"fuzz_header_check", "nrrd_type_dangling_temporary_quarter_nhdr", "64x64x93 int16"},
+    {"fuzz_header_check", "tiff_datetime_count15_itk_heap_overflow", "tag 306 has 15 values"},
+    {"fuzz_header_check", "vnl_abort_inf_srow_small_niigz", "srow_x[0] is -inf"},
+    // GDCM's assertion aborts, contained by the child process of the read: refused, naming the
+    // file (how GDCM fails on them, "the DICOM reader crashed ... (SIGABRT)" here, is GDCM's).
+    {"fuzz_read", "dicom_gdcm_assert_explicit_prevalue", "fuzz.dcm: "},
+    {"fuzz_read", "dicom_gdcm_assert_explicit_value", "fuzz.dcm: "},
+    {"fuzz_read", "dicom_gdcm_assert_implicit_element", "fuzz.dcm: "},
+    {"fuzz_read", "hostile_hang_ndims_minus1", "NDims is -1"},
+    {"fuzz_read", "hostile_ndims0_heap_corruption", "NDims is 0"},
+    {"fuzz_read", "hostile_segv_spacing1e300", "spacings[1] is 1e+300"},
+    {"fuzz_read", "hostile_sigfpe_datafile_pattern_step0", "has step 0"},
+    {"fuzz_read", "hostile_spacing1e308_render_segv", "ElementSpacing[1] is 1e+308"},
+    {"fuzz_read", "hostile_stack_overflow_nrrd_long_line", "5000 characters long"},
+    {"fuzz_read", "hostile_stack_smash_vtk_long_scalars_type_4k", "SCALARS type is 413"},
+    {"fuzz_read", "hostile_truncated_data_zero_filled", "holds 512 bytes"},
+    {"fuzz_read", "hostile_uninit_datafile_pattern_min_gt_max", "min 3 greater than max 1"},
+    {"fuzz_read", "nifti_srow_3e38_itk_hang", "length of sform column 1 is 3e+38"},
+    {"fuzz_read", "tiff_datetime_count15_itk_heap_overflow", "tag 306 has 15 values"},
+    {"fuzz_read", "vnl_abort_inf_srow_small_niigz", "srow_x[0] is -inf"},
+};
+
+const Expected* expected_of(const std::string& target, const std::string& file) {
+  for (const Expected& e : kExpected)
+    if (e.target && target == e.target && file == e.file) return &e;
+  return nullptr;
 }
 
 void replay(const char* target, Entry entry) {
@@ -85,8 +177,25 @@ void replay(const char* target, Entry entry) {
     std::ifstream in(f, std::ios::binary);
     const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
                                   std::istreambuf_iterator<char>());
-    const std::string what = run_isolated(entry, bytes);
-    if (!what.empty()) ADD_FAILURE() << target << "/" << f.filename().string() << ": " << what;
+    const std::string name = f.filename().string();
+    const Outcome o = run_isolated(entry, bytes);
+    std::cout << "  " << target << "/" << name << ": "
+              << (!o.problem.empty() ? o.problem : o.refused ? "refused: " + o.message : "accepted")
+              << "\n";
+    if (!o.problem.empty()) {
+      ADD_FAILURE() << target << "/" << name << ": " << o.problem;
+      continue;
+    }
+    const Expected* e = expected_of(target, name);
+    if (e && !e->refusal) {
+      EXPECT_FALSE(o.refused) << target << "/" << name << " must be accepted: " << o.message;
+    } else if (!o.refused) {
+      ADD_FAILURE() << target << "/" << name << " was accepted; it must be refused"
+                    << (e ? std::string(" (") + e->refusal + ")" : std::string());
+    } else if (e) {
+      EXPECT_NE(o.message.find(e->refusal), std::string::npos)
+          << target << "/" << name << ": '" << e->refusal << "' not in: " << o.message;
+    }
   }
   std::cout << target << ": " << files.size() << " inputs replayed\n";
 }

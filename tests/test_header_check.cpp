@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -373,6 +374,7 @@ TEST(HeaderCheckHostile, EveryCoveredFileIsRefusedForItsReason) {
   const std::vector<std::string> covered = {".nrrd", ".nhdr", ".mha", ".mhd", ".nii",
                                             ".gz",   ".vtk",  ".tif", ".tiff"};
   int checked = 0;
+  std::set<std::string> seen;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
     if (std::find(covered.begin(), covered.end(), entry.path().extension().string()) ==
@@ -380,10 +382,16 @@ TEST(HeaderCheckHostile, EveryCoveredFileIsRefusedForItsReason) {
       continue;
     SCOPED_TRACE(name);
     const std::string m = refusal<fvr::Error>(entry.path().string());
-    if (const auto it = reason.find(name); it != reason.end())
+    if (const auto it = reason.find(name); it != reason.end()) {
       EXPECT_NE(m.find(it->second), std::string::npos) << m;
+      seen.insert(name);
+    }
     ++checked;
   }
+  // Every reason above is checked on its file: a file renamed or gone is a failure, not a
+  // reason silently left out (a count of the files would still pass).
+  for (const auto& [name, why] : reason)
+    EXPECT_EQ(seen.count(name), 1u) << name << " not in " << dir << ": '" << why << "' unchecked";
   EXPECT_GE(checked, static_cast<int>(reason.size()));
 }
 
@@ -812,7 +820,7 @@ TEST(HeaderCheckNifti, ValidNiiAndGzAndTruncation) {
   EXPECT_FORMAT(d.file("short.nii.gz", gzip(nifti(s, 63))), "inflates to 415 bytes");
   EXPECT_FORMAT(d.file("tiny.nii.gz", gzip(std::string(100, 'x'))), "a NIfTI-1 header has 348");
   const std::string z = gzip(nifti(s, 64));
-  EXPECT_FORMAT(d.file("cut.nii.gz", z.substr(0, z.size() - 12)), "");
+  EXPECT_FORMAT(d.file("cut.nii.gz", z.substr(0, z.size() - 12)), "its gzip data inflates to");
   // Big-endian headers are read in their order.
   std::string be = nifti(s, 64);
   auto swap = [&](std::size_t at, std::size_t n) {

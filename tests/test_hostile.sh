@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Hostile and broken input, end to end:
 #   bash test_hostile.sh FVR_BINARY TEMP_DIR [HOSTILE_DIR [DATA_DIR]]
-# Every case must end in one "fvr: error:" line, an exit code from 1 to 127, within a time
-# limit, with no output file and the inputs unchanged. Prints one line per case and
+# Every case must end in one "fvr: error:" line, the exit code of its category (3 argument, 4
+# file content, 5 file access), within a time limit, with no output file and the inputs
+# unchanged. Prints one line per case and
 # "N passed, M failed"; exits non-zero on any failure.
 set -u
 if [ $# -lt 2 ]; then
@@ -26,9 +27,13 @@ bad() { echo "FAIL  $1: $2"; fail=$((fail + 1)); }
 # Checksums of every file under the folders given, to prove the inputs unchanged.
 sums() { find "$@" -type f -print0 2>/dev/null | sort -z | xargs -0 -r sha256sum; }
 
-# refuse NAME LIMIT_S PATTERN COMMAND...: a non-zero exit below 128 within LIMIT_S seconds,
-# exactly one stderr line "fvr: error: ..." matching PATTERN (grep -E, case-insensitive),
-# nothing left in out/ (staging folders included) and nothing changed in in/.
+# The exit codes of the categories (fvr --help, README "Reliability").
+ARGUMENT=3 FORMAT=4 FILE=5
+
+# refuse NAME LIMIT_S PATTERN COMMAND...: a non-zero exit below 128 within LIMIT_S seconds (one
+# of the codes in RC where the caller sets RC, e.g. RC=$FORMAT refuse ...), exactly one stderr
+# line "fvr: error: ..." matching PATTERN (grep -E, case-insensitive), nothing left in out/
+# (staging folders included) and nothing changed in in/.
 refuse() {
   local name=$1 limit=$2 pattern=$3
   shift 3
@@ -47,6 +52,8 @@ refuse() {
     bad "$name" "exit code 0"
   elif [ $rc -ge 128 ]; then
     bad "$name" "killed by signal $((rc - 128)): $(head -c 300 stderr.txt)"
+  elif [ -n "${RC:-}" ] && [[ " $RC " != *" $rc "* ]]; then
+    bad "$name" "exit code $rc, expected ${RC// / or }: $(head -c 300 stderr.txt)"
   elif [ "$lines" -ne 1 ] || ! grep -q '^fvr: error: ' stderr.txt; then
     bad "$name" "stderr is not one error line: $(head -c 400 stderr.txt)"
   elif ! grep -qiE "$pattern" stderr.txt; then
@@ -67,8 +74,9 @@ if [ -n "$HOSTILE" ] && [ -d "$HOSTILE" ]; then
   for f in "$HOSTILE"/*; do
     base=$(basename "$f")
     case "$base" in README.md | *.raw) continue ;; esac
-    refuse "hostile info $base" 5 "$base" "$FVR" info "$f"
-    refuse "hostile render $base" 5 "$base" "$FVR" render "$f" --size 32x32 -q -o out/x.nrrd
+    # A damaged file (or one that names a data file it may not read): never an internal error.
+    RC="$FORMAT $FILE" refuse "hostile info $base" 5 "$base" "$FVR" info "$f"
+    RC="$FORMAT $FILE" refuse "hostile render $base" 5 "$base" "$FVR" render "$f" --size 32x32 -q -o out/x.nrrd
   done
   INPUTS_EXTRA=()
 else
@@ -91,8 +99,8 @@ overwrite() {  # NAME INPUT OUTPUT: run in in/, where the input's data file lies
   (cd in && timeout -s KILL 10 "$FVR" render "$input" --size 8 -q -o "$output") >stdout.txt 2>stderr.txt
   local rc=$?
   after=$(sums in)
-  if [ $rc -eq 0 ] || [ $rc -ge 128 ]; then
-    bad "$name" "exit code $rc"
+  if [ $rc -ne "$FILE" ]; then
+    bad "$name" "exit code $rc, expected $FILE"
   elif [ "$(wc -l <stderr.txt)" -ne 1 ] || ! grep -qi 'would overwrite' stderr.txt; then
     bad "$name" "not the overwrite error: $(head -c 300 stderr.txt)"
   elif [ "$before" != "$after" ]; then
@@ -112,16 +120,16 @@ overwrite "output through a symlink to the input" vol.mhd link.mhd
 
 # ---- files that are not regular, or lie outside ----------------------------------------------------
 ln -sf /dev/zero in/zero.nrrd
-refuse "symlink to /dev/zero" 5 "not a regular file" "$FVR" render in/zero.nrrd -q -o out/x.nrrd
+RC=$FILE refuse "symlink to /dev/zero" 5 "not a regular file" "$FVR" render in/zero.nrrd -q -o out/x.nrrd
 mkfifo in/fifo.nrrd
-refuse "FIFO" 5 "not a regular file" "$FVR" info in/fifo.nrrd
+RC=$FILE refuse "FIFO" 5 "not a regular file" "$FVR" info in/fifo.nrrd
 rm -f in/fifo.nrrd
 mkdir -p in/sub
 printf 'ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = ../outside.raw\n' >in/sub/ext.mhd
 head -c 64 /dev/zero >in/outside.raw
-refuse "data file outside the header's folder" 5 "outside" "$FVR" info in/sub/ext.mhd
+RC=$FILE refuse "data file outside the header's folder" 5 "outside" "$FVR" info in/sub/ext.mhd
 printf 'ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = /etc/passwd\n' >in/sub/passwd.mhd
-refuse "data file /etc/passwd" 5 "outside" "$FVR" render in/sub/passwd.mhd -q -o out/x.nrrd
+RC=$FILE refuse "data file /etc/passwd" 5 "outside" "$FVR" render in/sub/passwd.mhd -q -o out/x.nrrd
 if timeout 10 "$FVR" info in/sub/ext.mhd --allow-external-data >stdout.txt 2>stderr.txt; then
   ok "--allow-external-data reads it"
 else
@@ -138,8 +146,8 @@ if [ -n "$DATA" ] && [ -d "$DICOM" ]; then
   first=$(ls in/dup | head -1)
   cp "in/dup/$first" "in/dup/zz-copy-of-$first"
   rm "in/gap/$(ls in/gap | sed -n 20p)"
-  refuse "DICOM series with a duplicated slice" 20 "same position|duplicat" "$FVR" info in/dup
-  refuse "DICOM series with a missing slice" 20 "uneven|missing" "$FVR" render in/gap -q -o out/x.nrrd
+  RC=$FORMAT refuse "DICOM series with a duplicated slice" 20 "same position|duplicat" "$FVR" info in/dup
+  RC=$FORMAT refuse "DICOM series with a missing slice" 20 "uneven|missing" "$FVR" render in/gap -q -o out/x.nrrd
   if timeout 20 "$FVR" info "$DICOM" >stdout.txt 2>stderr.txt; then
     ok "the intact DICOM series reads"
   else
@@ -158,23 +166,23 @@ nrrd() {  # FILE SPACINGS: a 4x4x4 uint8 NRRD with the given spacings line
 }
 for sp in "1e300 1 1" "1e12 1 1" "1e-12 1 1" "0 1 1" "-1 1 1" "nan 1 1" "inf 1 1"; do
   nrrd in/sp.nrrd "$sp"
-  refuse "spacing '$sp' (info)" 5 "spacing" "$FVR" info in/sp.nrrd
-  refuse "spacing '$sp' (render)" 5 "spacing" "$FVR" render in/sp.nrrd --size 16 -q -o out/x.nrrd
+  RC=$FORMAT refuse "spacing '$sp' (info)" 5 "spacing" "$FVR" info in/sp.nrrd
+  RC=$FORMAT refuse "spacing '$sp' (render)" 5 "spacing" "$FVR" render in/sp.nrrd --size 16 -q -o out/x.nrrd
 done
 nrrd in/wide.nrrd "1e6 1 1"
-refuse "default detector too large" 5 "detector" "$FVR" render in/wide.nrrd -q -o out/x.nrrd
+RC=$ARGUMENT refuse "default detector too large" 5 "detector" "$FVR" render in/wide.nrrd -q -o out/x.nrrd
 python3 -c "import struct,sys; sys.stdout.buffer.write(struct.pack('<64f', *([3e38]*64)))" >in/big.raw
-refuse "values that overflow float32" 10 "too large" "$FVR" render in/big.raw --raw-dims 4,4,4 -q -o out/x.nrrd
+RC=$ARGUMENT refuse "values that overflow float32" 10 "too large" "$FVR" render in/big.raw --raw-dims 4,4,4 -q -o out/x.nrrd
 
 # ---- options -----------------------------------------------------------------------------------------
-refuse "--threads 65536" 5 "threads" "$FVR" render phantom:gaussians:32 --threads 65536 -q -o out/x.png
-refuse "--threads 40000" 5 "threads" "$FVR" render phantom:gaussians:32 --threads 40000 -q -o out/x.png
-refuse "--pixel 1e-12" 5 "pixel" "$FVR" render phantom:gaussians:32 --size 64 --pixel 1e-12 -q -o out/x.png
-refuse "--turntable 200000000" 10 "views" "$FVR" render phantom:gaussians:32 --turntable 200000000 --size 1x1 -q -o out/x.nrrd
-refuse "--step 1e-300" 5 "step" "$FVR" render phantom:gaussians:32 --method raycast --step 1e-300 -q -o out/x.png
-refuse "--filter kb:0" 5 "kb" "$FVR" render phantom:gaussians:32 --filter kb:0 -q -o out/x.png
-refuse "--centre 1e300" 5 "centre" "$FVR" render phantom:gaussians:32 --centre 1e300,0,0 -q -o out/x.png
-refuse "--read-timeout -1" 5 "timeout" "$FVR" render in/wide.nrrd --read-timeout -1 -q -o out/x.png
+RC=$ARGUMENT refuse "--threads 65536" 5 "threads" "$FVR" render phantom:gaussians:32 --threads 65536 -q -o out/x.png
+RC=$ARGUMENT refuse "--threads 40000" 5 "threads" "$FVR" render phantom:gaussians:32 --threads 40000 -q -o out/x.png
+RC=$ARGUMENT refuse "--pixel 1e-12" 5 "pixel" "$FVR" render phantom:gaussians:32 --size 64 --pixel 1e-12 -q -o out/x.png
+RC=$ARGUMENT refuse "--turntable 200000000" 10 "views" "$FVR" render phantom:gaussians:32 --turntable 200000000 --size 1x1 -q -o out/x.nrrd
+RC=$ARGUMENT refuse "--step 1e-300" 5 "step" "$FVR" render phantom:gaussians:32 --method raycast --step 1e-300 -q -o out/x.png
+RC=$ARGUMENT refuse "--filter kb:0" 5 "kb" "$FVR" render phantom:gaussians:32 --filter kb:0 -q -o out/x.png
+RC=$ARGUMENT refuse "--centre 1e300" 5 "centre" "$FVR" render phantom:gaussians:32 --centre 1e300,0,0 -q -o out/x.png
+RC=$ARGUMENT refuse "--read-timeout -1" 5 "timeout" "$FVR" render in/wide.nrrd --read-timeout -1 -q -o out/x.png
 
 # ---- outputs stay whole ----------------------------------------------------------------------------------
 # A turntable killed while it writes its PNGs leaves nothing: the set is staged and moved as one,

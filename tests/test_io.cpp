@@ -665,6 +665,26 @@ TEST(ReadVolume, MemoryIsCheckedFromTheHeader) {
   EXPECT_ERROR(read_volume(tmp.file("big.nrrd")), "big.nrrd", "memory");
 }
 
+// The direction and origin from a header written here: the ITK round trips write and read with
+// fvr's own code, so a matrix transposed on both ways would pass them (and the real volumes'
+// directions are symmetric or only checked for being oblique). NRRD's space directions are the
+// axes' vectors in space, their lengths the spacings; in LPS (ITK's frame) nothing is flipped.
+TEST(ReadVolume, NrrdSpaceDirectionsAreTheAxes) {
+  TempDir tmp;
+  write_bytes(tmp.file("d.nrrd"),
+              nrrd_attached("type: uint8\ndimension: 3\nsizes: 4 3 2\n"
+                            "space: left-posterior-superior\n"
+                            "space directions: (0,2,0) (-3,0,0) (0,0,0.5)\nspace origin: (1,2,3)\n",
+                            std::string(24, '\x05')));
+  const Volume v = read_volume(tmp.file("d.nrrd"));
+  ASSERT_EQ(v.dims, (Dims3{4, 3, 2}));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(v.spacing[i], (Vec3{2, 3, 0.5})[i], 1e-12) << i;
+  // Row-major, column j = axis j: x along +y, y along -x, z along +z.
+  const Mat3 want = {0, -1, 0, 1, 0, 0, 0, 0, 1};
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(v.direction[i], want[i], 1e-12) << "element " << i;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(v.origin[i], (Vec3{1, 2, 3})[i], 1e-12) << i;
+}
+
 TEST(ReadVolume, TwoDimensionalImageIsOneSlice) {
   TempDir tmp;
   std::string data;

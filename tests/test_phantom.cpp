@@ -52,6 +52,23 @@ double gaussian_formula(const Gaussian& g, const Vec3& x) {
   return g.amplitude * std::exp(-0.5 * q);
 }
 
+// The ellipsoids' density at x, written here (not Phantom::value): x is inside an ellipsoid when
+// its coordinates along the ellipsoid's axes (the rotation's columns, as EllipsoidAlongOwnAxis
+// checks), over the semi-axes, have norm at most 1; densities add.
+double ellipsoid_formula(const Phantom& ph, const Vec3& x) {
+  double v = 0.0;
+  for (const Ellipsoid& e : ph.ellipsoids) {
+    const Vec3 w{x[0] - e.centre[0], x[1] - e.centre[1], x[2] - e.centre[2]};
+    double r2 = 0.0;
+    for (int j = 0; j < 3; ++j) {
+      const double y = dot3(col(e.rotation, j), w) / e.semi_axes[j];
+      r2 += y * y;
+    }
+    if (r2 <= 1.0) v += e.density;
+  }
+  return v;
+}
+
 double gaussian_mass(const Phantom& ph) {
   double m = 0.0;
   for (const Gaussian& g : ph.gaussians)
@@ -137,8 +154,9 @@ TEST(Phantom, GaussianLineIntegralIgnoresDirectionLength) {
 
 // ---- ellipsoids -----------------------------------------------------------------------------
 
-// Midpoint quadrature of value(): each boundary crossing of each ellipsoid errs by at most
-// half a step times its density.
+// Midpoint quadrature of the density written here (ellipsoid_formula; quadrature of value()
+// would share its bugs): each boundary crossing of each ellipsoid errs by at most half a step
+// times its density.
 TEST(Phantom, EllipsoidChordMatchesQuadrature) {
   std::mt19937_64 rng(13);
   std::uniform_real_distribution<double> u(-1.0, 1.0), ax(0.3, 1.5), ang(0.0, 2.0 * kPi);
@@ -160,7 +178,7 @@ TEST(Phantom, EllipsoidChordMatchesQuadrature) {
     const double half = 3.0, h = 1e-4;
     const int n = static_cast<int>(2.0 * half / h);
     double ref = 0.0;
-    for (int i = 0; i < n; ++i) ref += ph.value(add(p, d, -half + (i + 0.5) * h));
+    for (int i = 0; i < n; ++i) ref += ellipsoid_formula(ph, add(p, d, -half + (i + 0.5) * h));
     ref *= h;
     EXPECT_NEAR(ph.line_integral(p, d), ref, 2.0 * 0.5 * h * dens + 1e-12) << "line " << t;
   }

@@ -11,6 +11,16 @@ constexpr double kAxisAligned = 1e-5;
 // the volume (~1e-6 at its edge), so random data that fills the box stays under 1e-5 as well.
 constexpr double kAxisAlignedKaiserBessel8 = 1e-5;
 
+// The filters' closed-form transforms H(x) (filter_math.hpp) against Simpson's rule over the
+// kernel (20000 intervals; the truncation's jumps fall on the end points, the B-splines' knots on
+// nodes): measured 1.4e-8 of max(1, |H|), both sides in double.
+constexpr double kFilterTransformQuadrature = 1e-7;
+
+// The windowed sinc has no closed form in the code: its H(x) is Simpson's rule (4000 intervals),
+// which the pre-compensation divides by. Against the closed form in sine integrals (test_filter):
+// measured 1.0e-13; a Hamming coefficient off by 1e-3 moves H by ~1e-3.
+constexpr double kWindowedSincTransform = 1e-10;
+
 // Issue 2, item 11: compensated trilinear at pad 2 on every oblique view. A float64 pipeline
 // gave 9e-4 .. 7e-3 on such phantoms.
 constexpr double kTrilinearPad2 = 1e-2;

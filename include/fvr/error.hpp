@@ -8,7 +8,18 @@ namespace fvr {
 
 /// Every failure inside fvr is reported as an fvr::Error (or one of the subclasses below) whose
 /// what() is one line that says what is wrong (and, for CUDA/cuFFT failures, the call, file and
-/// line). Catch fvr::Error to catch them all.
+/// line). Catch fvr::Error to catch them all. The subclasses are the categories a caller can
+/// act on; each has its own exit code of the `fvr` command and its own Python class (README,
+/// Reliability):
+///
+///   ArgumentError  bad input: an option, argument or in-memory value out of range or malformed
+///   FormatError    bad input: a file's content is malformed, truncated or out of bounds
+///   FileError      I/O: a file cannot be found, opened, read or written
+///   MemoryError    not enough host or device memory
+///   DeviceError    the GPU: a CUDA or cuFFT call failed, or no usable device is there
+///
+/// A plain fvr::Error is none of these: an internal failure (a library that refused a plan, a
+/// broken invariant) that no input of the caller's explains.
 class Error : public std::runtime_error {
  public:
   /// Control characters (a newline in an echoed option value or file field) become spaces, so
@@ -46,6 +57,14 @@ class ArgumentError : public Error {
 
 /// Not enough host or device memory: the message names what needed how much, and what is left.
 class MemoryError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// A device fault: a CUDA runtime or cuFFT call failed (the message names the call, file and
+/// line), or the CUDA backend was asked for and no usable GPU (or no CUDA build) is there.
+/// Allocation failures on the device are MemoryError.
+class DeviceError : public Error {
  public:
   using Error::Error;
 };

@@ -27,7 +27,7 @@ Mat3 multiply(const Mat3& a, const Mat3& b);
 Mat3 transpose(const Mat3& a);
 double determinant(const Mat3& a);
 
-/// Throws fvr::Error unless R is orthonormal with det +1 to within `tol` (max abs deviation
+/// Throws fvr::ArgumentError unless R is orthonormal with det +1 to within `tol` (max abs deviation
 /// of R^T R from I, and of det from 1).
 void validate_rotation(const Mat3& r, double tol = 1e-6);
 
@@ -75,8 +75,16 @@ struct Detector {
   double dv = 0.0;
 };
 
+/// Pixels per side of a detector, given or derived (the inverse FFT has its own bound).
+inline constexpr int max_detector_side = 16384;
+
+/// Throws fvr::ArgumentError unless width and height are 0 (the default) or 1 to
+/// max_detector_side and du, dv are 0 (the default) or positive and finite.
+void validate(const Detector& d);
+
 /// Fills defaults: du = dv = the smallest voxel spacing (or the one given), width = height =
-/// ceil(largest physical extent / pixel size). Throws on negative or non-finite values.
+/// ceil(largest physical extent / pixel size). Validates `d` first; throws fvr::ArgumentError
+/// where a derived side would exceed max_detector_side.
 Detector resolve_detector(const Detector& d, const Volume& v);
 
 }  // namespace fvr

@@ -39,6 +39,9 @@ struct VolumeHeader {
   Mat3 direction = identity3();
 };
 
+/// The largest ReadOptions::timeout_s (read_volume, the command line and Python check it).
+inline constexpr double max_read_timeout_s = 1e6;
+
 /// How volumes are read. The defaults are the safe ones.
 struct ReadOptions {
   /// Data files named by a header (NRRD "data file", MetaImage "ElementDataFile") must lie in
@@ -48,7 +51,8 @@ struct ReadOptions {
   /// so that a crash or a hang inside them becomes one error line instead of taking the caller
   /// down. Off only for fuzzing and debugging in-process.
   bool isolate = true;
-  /// Time budget of one read in seconds; 0: 30 s plus 1 s per 50 MB of input.
+  /// Time budget of one read in seconds, 0 to max_read_timeout_s; 0: 30 s plus 1 s per 50 MB
+  /// of input.
   double timeout_s = 0.0;
   /// Called with the header before any voxel is read (e.g. to check memory for the work that
   /// follows); an exception thrown from it ends the read.

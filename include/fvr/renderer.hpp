@@ -45,11 +45,16 @@ enum class SpectrumOrder {
               ///< 512^3, pad 2, on an H100): views 15-25% faster, batches 25% (bench/RESULTS.md)
 };
 SpectrumOrder parse_spectrum_order(const std::string& s);
+std::string spectrum_order_name(SpectrumOrder o);  ///< "automatic", "linear" or "bricked"
 
-/// Bounds of RenderOptions that make_renderer() and plan_memory() enforce.
+/// Bounds of RenderOptions that validate() (and so make_renderer() and plan_memory()) enforce;
+/// the command line and the Python module check the same values through validate().
 inline constexpr int max_threads = 1024;         ///< CPU threads (0: all cores)
 inline constexpr double min_ray_step = 1e-3;     ///< ray sum step, in smallest spacings
 inline constexpr double max_ray_step = 4.0;
+inline constexpr double min_pad = 1.0;  ///< zero-padding factor
+inline constexpr double max_pad = 8.0;
+inline constexpr double max_centre_offset = 1e9;  ///< |rotation centre|, in voxel indices
 /// Largest sum of |voxel| a volume may have: its spectrum (whose DC term is that sum, times
 /// the compensation) must stay well inside float32's range of 3.4e38.
 inline constexpr double max_volume_sum = 1e36;
@@ -98,7 +103,13 @@ struct MemoryPlan {
   std::vector<std::pair<std::string, std::size_t>> stages;
 };
 
-/// Plans the memory without allocating anything.
+/// Throws fvr::ArgumentError, one line naming the field, unless every field of `opt` is within
+/// its bounds (above; the filter's width and beta as parse_filter() takes them; the detector as
+/// validate(const Detector&)). What depends on the volume (the padded size, the detector
+/// derived from the spacing) is checked by make_renderer() and plan_memory().
+void validate(const RenderOptions& opt);
+
+/// Plans the memory without allocating anything. Validates `opt` first.
 MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt);
 
 class Renderer {

@@ -35,9 +35,13 @@ struct Volume {
   }
 };
 
-/// Throws fvr::Error unless dims are positive, spacing positive and finite, the data size
-/// matches the dims and every voxel is finite. `what` names the volume in the message.
+/// Throws fvr::ArgumentError unless dims are positive, spacing positive and finite, the data
+/// size matches the dims and every voxel is finite. `what` names the volume in the message.
+/// (The readers report the same checks on a file's volume as fvr::FormatError.)
 void validate_volume(const Volume& v, const std::string& what = "volume");
+/// validate_volume(v, "volume"), the name the other checks share (validate(RenderOptions),
+/// validate(Detector)).
+void validate(const Volume& v);
 
 /// The default rotation centre in continuous voxel-index coordinates: (floor(nx/2), ...).
 Vec3 default_centre_index(const Dims3& dims);

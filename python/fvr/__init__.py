@@ -17,13 +17,16 @@ Conventions (exactly those of the C++ library, include/fvr/geometry.hpp):
   the image), column 1 the v axis (rows), column 2 the ray direction.
 - Pixel values are line integrals in voxel value x length (length in the unit of the spacing).
 
-Errors: every problem fvr detects raises ``fvr.Error``, a subclass of ``ValueError``, with the
-same one-line message as the command line, or one of its subclasses: ``fvr.FileError`` (also an
-``OSError``: a file missing, unreadable, not a regular file, outside its folder, or an output
-that would overwrite an input), ``fvr.FormatError`` (a malformed, truncated or out-of-bounds
-file), ``fvr.ArgumentError`` (also a ``TypeError``: a wrong argument type, value, count or
-name, or an object that was never initialised) and ``fvr.OutOfMemoryError`` (also a
-``MemoryError``). No input, file or call order kills the interpreter. Work in C++ (reading,
+Errors: every problem fvr detects raises a subclass of ``fvr.Error`` with the same one-line
+message as the command line; the subclass is the category (the command's exit code tells the
+same), and each is also the built-in exception of its kind: bad input is ``fvr.ArgumentError``
+(also a ``ValueError`` and a ``TypeError``: a wrong argument type, value, count or name, or an
+object that was never initialised) or ``fvr.FormatError`` (also a ``ValueError``: a malformed,
+truncated or out-of-bounds file); ``fvr.FileError`` (also an ``OSError``: a file missing,
+unreadable, not a regular file, outside its folder, or an output that would overwrite an
+input); ``fvr.OutOfMemoryError`` (also a ``MemoryError``); ``fvr.DeviceError`` (also a
+``RuntimeError``: a CUDA or cuFFT failure, or no usable GPU). A plain ``fvr.Error`` is an
+internal failure. No input, file or call order kills the interpreter. Work in C++ (reading,
 preparing, rendering, writing) runs with the GIL released.
 
 GPU: with ``backend="cuda"``, ``render(rotations, device="cuda")`` returns a ``DeviceArray``

@@ -4,9 +4,9 @@ Kept in sync with the module by python/tests/test_api.py::test_stub_names_match_
 
 Conventions: arrays are NumPy order (a volume (nz, ny, nx), an image (H, W), a batch
 (B, H, W)); every vector (spacing, origin, centre, a rotation's rows and columns) is (x, y, z).
-Every failure fvr detects raises Error (a ValueError) or one of its subclasses, with a
-one-line message; a wrong argument (type, value, count or name) is an ArgumentError, raised
-before any work. An object made without __init__ (Renderer.__new__(Renderer)) raises
+Every failure fvr detects raises Error or one of its subclasses (the categories of the C++
+library and of the fvr command's exit codes), with a one-line message; a wrong argument (type,
+value, count or name) is an ArgumentError, raised before any work. An object made without __init__ (Renderer.__new__(Renderer)) raises
 ArgumentError from every method instead of crashing.
 """
 import os
@@ -26,29 +26,35 @@ _Rotations = npt.ArrayLike  # (3, 3) or (B, 3, 3) numbers; a CUDA tensor is copi
 _Pixel = Union[float, Tuple[float, float], "Detector"]
 _Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]  # str, bytes or pathlib.Path
 
-class Error(ValueError):
+class Error(Exception):
     """Every problem fvr detects: bad input, unreadable files, memory, CUDA failures. Catch it
-    to catch them all; the subclasses below tell the kinds apart (a failure of none of those
-    kinds, e.g. a CUDA error or an unexpected one inside a library, is an Error itself)."""
+    to catch them all; the subclasses below tell the categories apart, each also the built-in
+    exception of its kind (a failure of none of them, an internal one or an unexpected one
+    inside a library, is an Error itself)."""
 
 class FileError(Error, OSError):
     """A file or folder is missing, unreadable, not a regular file, outside the folder it may
     be read from (a header's data file), or an output would overwrite an input. Also an OSError
     (errno and filename are None: the message names the file)."""
 
-class FormatError(Error):
+class FormatError(Error, ValueError):
     """A file's content is malformed, truncated, inconsistent with its header or out of the
-    documented bounds (sizes, spacing, direction), or a kind fvr does not read."""
+    documented bounds (sizes, spacing, direction), or a kind fvr does not read. Bad input: also
+    a ValueError."""
 
-class ArgumentError(Error, TypeError):
+class ArgumentError(Error, ValueError, TypeError):
     """An argument has the wrong type or value, or a call has the wrong count or names of
-    arguments, or uses an object that was never initialised. Also a TypeError, so that code
-    written for pybind11's TypeError on a wrong type still catches it; its semantics are those
-    of Error (a ValueError)."""
+    arguments, or uses an object that was never initialised. Bad input: also a ValueError, and
+    a TypeError, so that code written for pybind11's TypeError on a wrong type still catches
+    it."""
 
 class OutOfMemoryError(Error, MemoryError):
     """Not enough host or device memory for what was asked; the message names what needed how
     much. Also a MemoryError."""
+
+class DeviceError(Error, RuntimeError):
+    """The GPU failed (a CUDA or cuFFT call; the message names the call) or the CUDA backend
+    has no usable device or was not compiled in. Also a RuntimeError."""
 
 def build_info() -> str:
     """What was compiled in (FFTW, ITK, CUDA, ...) and what devices are present."""

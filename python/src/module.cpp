@@ -7,9 +7,11 @@
 //  - arrays are NumPy order: a volume is (nz, ny, nx), an image (H, W), a batch (B, H, W);
 //  - every vector (spacing, origin, centre, a rotation's columns) is in (x, y, z) order, as in
 //    geometry.hpp;
-//  - every failure is an fvr.Error (a ValueError) with one line: fvr.FileError, FormatError,
-//    ArgumentError and OutOfMemoryError for the library's subclasses, ArgumentError for every
-//    argument this file refuses before any work; the GIL is released while C++ works;
+//  - every failure is an fvr.Error with one line, of the class of its C++ category
+//    (include/fvr/error.hpp): fvr.ArgumentError and FormatError (bad input: ValueError),
+//    FileError (OSError), OutOfMemoryError (MemoryError), DeviceError (RuntimeError);
+//    ArgumentError for every argument this file refuses before any work; the GIL is released
+//    while C++ works;
 //  - no input kills the interpreter: every parameter arrives as a Python object and is
 //    converted here (see "Arguments"), and no function trusts a bound object to have been
 //    initialised (see "Bound objects").
@@ -19,6 +21,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -35,7 +38,9 @@
 #include <span>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <typeinfo>
+#include <utility>
 #include <vector>
 
 #include "common/message.hpp"
@@ -61,11 +66,12 @@ using fvr::Error;
 
 // The Python classes, made at import and kept for the life of the interpreter.
 struct PyErrors {
-  PyObject* error = nullptr;     // fvr.Error(ValueError)
+  PyObject* error = nullptr;     // fvr.Error(Exception)
   PyObject* file = nullptr;      // fvr.FileError(Error, OSError)
-  PyObject* format = nullptr;    // fvr.FormatError(Error)
-  PyObject* argument = nullptr;  // fvr.ArgumentError(Error, TypeError)
+  PyObject* format = nullptr;    // fvr.FormatError(Error, ValueError)
+  PyObject* argument = nullptr;  // fvr.ArgumentError(Error, ValueError, TypeError)
   PyObject* memory = nullptr;    // fvr.OutOfMemoryError(Error, MemoryError)
+  PyObject* device = nullptr;    // fvr.DeviceError(Error, RuntimeError)
 };
 
 PyErrors& py_errors() {
@@ -98,6 +104,8 @@ void translate_exception(std::exception_ptr p) {
     raise(t.argument, one_line(e.what(), false));
   } catch (const fvr::MemoryError& e) {
     raise(t.memory, one_line(e.what(), false));
+  } catch (const fvr::DeviceError& e) {
+    raise(t.device, one_line(e.what(), false));
   } catch (const fvr::Error& e) {
     raise(t.error, one_line(e.what(), false));
   } catch (const py::cast_error& e) {
@@ -1183,57 +1191,112 @@ struct Bound<PyRenderer> {
   static constexpr const char* make = "fvr.Renderer(volume)";
 };
 
-constexpr int max_detector_side = 16384;     // pixels per side of an image (as the command line)
 constexpr std::int64_t max_views = 1000000;  // views of a turntable (as a rotation file)
 
-std::unique_ptr<PyRenderer> new_renderer(py::handle volume, py::handle spacing, py::handle pad,
-                                         py::handle filter, py::handle compensate,
-                                         py::handle backend, py::handle method, py::handle size,
-                                         py::handle pixel, py::handle centre,
-                                         py::handle full_period, py::handle ray_step,
-                                         py::handle threads, py::handle spectrum_order) {
+// ---- the Renderer's options ------------------------------------------------------------------
+// fvr.Renderer's keyword arguments, in signature order: each names a field of
+// fvr::RenderOptions, takes its default from a default-constructed RenderOptions and converts
+// a Python value into the field (types and the meaning of None here; every bound is
+// fvr::validate()'s, called by make_renderer). The __init__ signature is made from this table.
+struct RendererOption {
+  const char* name;
+  py::object (*default_value)(const fvr::RenderOptions& defaults);
+  void (*set)(py::handle value, fvr::RenderOptions& opt);
+};
+
+constexpr RendererOption kRendererOptions[] = {
+    {"pad", [](const fvr::RenderOptions& d) -> py::object { return py::float_(d.pad); },
+     [](py::handle v, fvr::RenderOptions& o) { o.pad = arg_real(v, "pad"); }},
+    {"filter",
+     [](const fvr::RenderOptions& d) -> py::object { return py::str(fvr::filter_name(d.filter)); },
+     [](py::handle v, fvr::RenderOptions& o) {
+       if (v.is_none()) return;  // the default
+       if (!PyUnicode_Check(v.ptr()))
+         throw ArgumentError("filter must be a name such as 'trilinear', 'kb:6' or 'sinc:5', got " +
+                             shown(v));
+       o.filter = fvr::parse_filter(arg_str(v, "filter"));
+     }},
+    {"compensate",
+     [](const fvr::RenderOptions& d) -> py::object { return py::bool_(d.compensate); },
+     [](py::handle v, fvr::RenderOptions& o) { o.compensate = arg_bool(v, "compensate"); }},
+    {"backend",
+     [](const fvr::RenderOptions& d) -> py::object {
+       return py::str(fvr::backend_name(d.backend));
+     },
+     [](py::handle v, fvr::RenderOptions& o) {
+       o.backend = fvr::parse_backend(arg_str(v, "backend"));
+     }},
+    {"method",
+     [](const fvr::RenderOptions& d) -> py::object { return py::str(fvr::method_name(d.method)); },
+     [](py::handle v, fvr::RenderOptions& o) {
+       o.method = fvr::parse_method(arg_str(v, "method"));
+     }},
+    {"size", [](const fvr::RenderOptions&) -> py::object { return py::none(); },  // 0 x 0: default
+     [](py::handle v, fvr::RenderOptions& o) {
+       if (v.is_none()) return;
+       const std::string expect = "an integer or (width, height)";
+       auto s = items_of(v, 2);
+       if (!s || s->empty()) bad("size", expect, v);
+       std::vector<int> px;
+       for (const py::object& x : *s) {
+         if (PyFloat_Check(x.ptr()) || !PyIndex_Check(x.ptr())) bad("size", expect, v);
+         // 0 would mean the default: a given side is positive.
+         px.push_back(
+             static_cast<int>(arg_int(x, "size: pixels per side", 1, fvr::max_detector_side)));
+       }
+       o.detector.width = px[0];
+       o.detector.height = px.size() > 1 ? px[1] : px[0];
+     }},
+    {"pixel", [](const fvr::RenderOptions&) -> py::object { return py::none(); },  // default
+     [](py::handle v, fvr::RenderOptions& o) {
+       if (v.is_none()) return;
+       auto p = items_of(v, 2);
+       if (!p || p->empty()) bad("pixel", "a number or (du, dv)", v);
+       std::vector<double> d;
+       for (const py::object& x : *p) {
+         const double u = arg_real(x, "pixel", false);
+         if (!(u > 0))
+           throw ArgumentError("pixel sizes must be positive and finite");  // 0: default
+         d.push_back(u);
+       }
+       o.detector.du = d[0];
+       o.detector.dv = d.size() > 1 ? d[1] : d[0];
+     }},
+    {"centre", [](const fvr::RenderOptions&) -> py::object { return py::none(); },  // default
+     [](py::handle v, fvr::RenderOptions& o) {
+       if (!v.is_none()) o.centre = arg_vec3(v, "centre");
+     }},
+    {"full_period",
+     [](const fvr::RenderOptions& d) -> py::object { return py::bool_(d.full_period); },
+     [](py::handle v, fvr::RenderOptions& o) { o.full_period = arg_bool(v, "full_period"); }},
+    {"ray_step", [](const fvr::RenderOptions& d) -> py::object { return py::float_(d.ray_step); },
+     [](py::handle v, fvr::RenderOptions& o) { o.ray_step = arg_real(v, "ray_step"); }},
+    {"threads", [](const fvr::RenderOptions& d) -> py::object { return py::int_(d.threads); },
+     [](py::handle v, fvr::RenderOptions& o) {
+       o.threads = static_cast<int>(arg_int(v, "threads", 0, fvr::max_threads));
+     }},
+    {"spectrum_order",
+     [](const fvr::RenderOptions& d) -> py::object {
+       return py::str(fvr::spectrum_order_name(d.spectrum_order));
+     },
+     [](py::handle v, fvr::RenderOptions& o) {
+       o.spectrum_order = fvr::parse_spectrum_order(arg_str(v, "spectrum_order"));
+     }},
+};
+constexpr std::size_t kRendererOptionCount = std::size(kRendererOptions);
+
+// RenderOptions from the keyword arguments, in kRendererOptions' order.
+fvr::RenderOptions render_options(const std::array<py::handle, kRendererOptionCount>& values) {
   fvr::RenderOptions opt;
-  opt.backend = as_argument([&] { return fvr::parse_backend(arg_str(backend, "backend")); });
-  opt.method = as_argument([&] { return fvr::parse_method(arg_str(method, "method")); });
-  opt.pad = arg_real(pad, "pad");
-  if (!filter.is_none()) {
-    if (!PyUnicode_Check(filter.ptr()))
-      throw ArgumentError("filter must be a name such as 'trilinear', 'kb:6' or 'sinc:5', got " +
-                          shown(filter));
-    opt.filter = as_argument([&] { return fvr::parse_filter(arg_str(filter, "filter")); });
-  }
-  opt.compensate = arg_bool(compensate, "compensate");
-  opt.full_period = arg_bool(full_period, "full_period");
-  opt.ray_step = arg_real(ray_step, "ray_step");
-  opt.threads = static_cast<int>(arg_int(threads, "threads", 0, fvr::max_threads));
-  opt.spectrum_order = as_argument(
-      [&] { return fvr::parse_spectrum_order(arg_str(spectrum_order, "spectrum_order")); });
-  if (!size.is_none()) {
-    const std::string expect = "an integer or (width, height)";
-    auto s = items_of(size, 2);
-    if (!s || s->empty()) bad("size", expect, size);
-    std::vector<int> px;
-    for (const py::object& x : *s) {
-      if (PyFloat_Check(x.ptr()) || !PyIndex_Check(x.ptr())) bad("size", expect, size);
-      px.push_back(static_cast<int>(arg_int(x, "size: pixels per side", 1, max_detector_side)));
-    }
-    opt.detector.width = px[0];
-    opt.detector.height = px.size() > 1 ? px[1] : px[0];
-  }
-  if (!pixel.is_none()) {
-    auto p = items_of(pixel, 2);
-    if (!p || p->empty()) bad("pixel", "a number or (du, dv)", pixel);
-    std::vector<double> d;
-    for (const py::object& x : *p) {
-      const double v = arg_real(x, "pixel", false);
-      if (!(v > 0) || !std::isfinite(v))
-        throw ArgumentError("pixel sizes must be positive and finite");
-      d.push_back(v);
-    }
-    opt.detector.du = d[0];
-    opt.detector.dv = d.size() > 1 ? d[1] : d[0];
-  }
-  if (!centre.is_none()) opt.centre = arg_vec3(centre, "centre");
+  for (std::size_t i = 0; i < kRendererOptionCount; ++i) kRendererOptions[i].set(values[i], opt);
+  fvr::validate(opt);  // before the volume is copied: make_renderer checks again, cheaply
+  return opt;
+}
+
+std::unique_ptr<PyRenderer> new_renderer(
+    py::handle volume, py::handle spacing,
+    const std::array<py::handle, kRendererOptionCount>& values) {
+  const fvr::RenderOptions opt = render_options(values);
 
   std::unique_ptr<fvr::Renderer> r;
   if (holder_of<PyVolume>(volume).inst) {
@@ -1302,7 +1365,7 @@ fvr::Detector detector_arg(py::handle d) {
 
 // An image side or a detector field as fvr.Detector takes it (0: the default).
 int detector_side(py::handle h, const char* what) {
-  return static_cast<int>(arg_int(h, what, 0, 1 << 20));
+  return static_cast<int>(arg_int(h, what, 0, fvr::max_detector_side));
 }
 
 double detector_pixel(py::handle h, const char* what) {
@@ -1344,8 +1407,10 @@ fvr::ReadOptions read_options(py::handle allow_external_data, py::handle timeout
   o.allow_external_data = arg_bool(allow_external_data, "allow_external_data");
   if (!timeout.is_none()) {
     o.timeout_s = arg_real(timeout, "timeout");
-    if (!(o.timeout_s > 0) || o.timeout_s > 1e6)
-      throw ArgumentError("timeout must be a positive number of seconds (at most 1e6), or None");
+    if (!(o.timeout_s > 0 && o.timeout_s <= fvr::max_read_timeout_s))  // None: automatic
+      throw ArgumentError("timeout must be a positive number of seconds (at most " +
+                          std::to_string(static_cast<long long>(fvr::max_read_timeout_s)) +
+                          "), or None");
   }
   return o;
 }
@@ -1402,9 +1467,30 @@ py::dict header_dict(const fvr::VolumeHeader& h) {
 }
 #else
 [[noreturn]] void no_io() {
-  throw Error("this build of the fvr module has no file formats (built without fvr_io)");
+  throw ArgumentError("this build of the fvr module has no file formats (built without fvr_io)");
 }
 #endif
+
+// fvr.Renderer(volume, spacing=None, *, ...): the keyword arguments and their defaults are
+// kRendererOptions'.
+template <std::size_t... I>
+void def_renderer_init(py::class_<PyRenderer>& cls, std::index_sequence<I...>) {
+  const fvr::RenderOptions defaults;
+  def_init<PyRenderer>(
+      cls,
+      "Prepares a volume (a fvr.Volume, or an array (nz, ny, nx): float32 C-contiguous read\n"
+      "in place, other real dtypes converted by astype(float32)) for rendering: pad,\n"
+      "pre-compensate, 3D FFT, once. spacing, centre: (x, y, z); size: W or (W, H);\n"
+      "pixel: du or (du, dv). See fvr/_fvr.pyi.",
+      [](py::handle self, py::handle volume, py::handle spacing,
+         std::conditional_t<true, py::handle, std::integral_constant<std::size_t, I>>... values) {
+        require_uninitialised<PyRenderer>(self, "fvr.Renderer");
+        auto r = new_renderer(volume, spacing, {values...});
+        install<PyRenderer>(self, std::move(r), "fvr.Renderer");
+      },
+      "volume"_a, "spacing"_a = py::none(), py::kw_only(),
+      py::arg_v(kRendererOptions[I].name, kRendererOptions[I].default_value(defaults))...);
+}
 
 }  // namespace
 
@@ -1417,10 +1503,11 @@ PYBIND11_MODULE(_fvr, m) {
   PyErrors& errors = py_errors();
   errors.error = new_error_class(
       "fvr.Error",
-      "Every problem fvr detects, with one line that says what is wrong. A ValueError; the\n"
-      "subclasses FileError, FormatError, ArgumentError and OutOfMemoryError tell the kinds "
-      "apart.",
-      {PyExc_ValueError});
+      "Every problem fvr detects, with one line that says what is wrong. Its subclasses tell\n"
+      "the categories apart, each also a built-in exception: ArgumentError and FormatError\n"
+      "(bad input, ValueError), FileError (OSError), OutOfMemoryError (MemoryError),\n"
+      "DeviceError (RuntimeError). An Error of no subclass is an internal failure.",
+      {PyExc_Exception});
   errors.file = new_error_class(
       "fvr.FileError",
       "A file or folder is missing, unreadable, not a regular file, outside the folder it may\n"
@@ -1428,23 +1515,30 @@ PYBIND11_MODULE(_fvr, m) {
       {errors.error, PyExc_OSError});
   errors.format = new_error_class(
       "fvr.FormatError",
-      "A file's content is malformed, truncated, inconsistent or out of the documented bounds.",
-      {errors.error});
+      "A file's content is malformed, truncated, inconsistent or out of the documented bounds.\n"
+      "Also a ValueError.",
+      {errors.error, PyExc_ValueError});
   errors.argument = new_error_class(
       "fvr.ArgumentError",
-      "An argument has the wrong type or value. Also a TypeError, so code that caught\n"
-      "pybind11's TypeError for a wrong type still does.",
-      {errors.error, PyExc_TypeError});
+      "An argument has the wrong type or value. Also a ValueError, and a TypeError, so code\n"
+      "that caught pybind11's TypeError for a wrong type still does.",
+      {errors.error, PyExc_ValueError, PyExc_TypeError});
   errors.memory = new_error_class(
       "fvr.OutOfMemoryError",
       "Not enough host or device memory for the work asked; the message names what needed\n"
       "how much. Also a MemoryError.",
       {errors.error, PyExc_MemoryError});
+  errors.device = new_error_class(
+      "fvr.DeviceError",
+      "The GPU failed (a CUDA or cuFFT call; the message names it) or the CUDA backend has no\n"
+      "usable device. Also a RuntimeError.",
+      {errors.error, PyExc_RuntimeError});
   m.attr("Error") = py::handle(errors.error);
   m.attr("FileError") = py::handle(errors.file);
   m.attr("FormatError") = py::handle(errors.format);
   m.attr("ArgumentError") = py::handle(errors.argument);
   m.attr("OutOfMemoryError") = py::handle(errors.memory);
+  m.attr("DeviceError") = py::handle(errors.device);
   // Local: exceptions of other pybind11 modules in the process stay theirs.
   py::register_local_exception_translator(translate_exception);
 
@@ -1476,6 +1570,7 @@ PYBIND11_MODULE(_fvr, m) {
         if (k == "FormatError") throw fvr::FormatError(text);
         if (k == "ArgumentError") throw ArgumentError(text);
         if (k == "MemoryError") throw fvr::MemoryError(text);
+        if (k == "DeviceError") throw fvr::DeviceError(text);
         if (k == "bad_alloc") throw std::bad_alloc();
         if (k == "length_error") throw std::length_error(text);
         if (k == "filesystem_error")
@@ -2010,25 +2105,7 @@ PYBIND11_MODULE(_fvr, m) {
   // ---- rendering ----
   py::class_<PyRenderer> renderer(
       m, "Renderer", "A prepared volume (the plan); render() gives any number of views.");
-  def_init<PyRenderer>(
-      renderer,
-      "Prepares a volume (a fvr.Volume, or an array (nz, ny, nx): float32 C-contiguous read\n"
-      "in place, other real dtypes converted by astype(float32)) for rendering: pad,\n"
-      "pre-compensate, 3D FFT, once. spacing, centre: (x, y, z); size: W or (W, H);\n"
-      "pixel: du or (du, dv). See fvr/_fvr.pyi.",
-      [](py::handle self, py::handle volume_obj, py::handle spacing, py::handle pad,
-         py::handle filter, py::handle compensate, py::handle backend, py::handle method,
-         py::handle size, py::handle pixel, py::handle centre, py::handle full_period,
-         py::handle ray_step, py::handle threads, py::handle spectrum_order) {
-        require_uninitialised<PyRenderer>(self, "fvr.Renderer");
-        auto r = new_renderer(volume_obj, spacing, pad, filter, compensate, backend, method, size,
-                              pixel, centre, full_period, ray_step, threads, spectrum_order);
-        install<PyRenderer>(self, std::move(r), "fvr.Renderer");
-      },
-      "volume"_a, "spacing"_a = py::none(), py::kw_only(), "pad"_a = 2.0, "filter"_a = "kb:5",
-      "compensate"_a = true, "backend"_a = "cpu", "method"_a = "fourier", "size"_a = py::none(),
-      "pixel"_a = py::none(), "centre"_a = py::none(), "full_period"_a = false, "ray_step"_a = 0.5,
-      "threads"_a = 0, "spectrum_order"_a = "automatic");
+  def_renderer_init(renderer, std::make_index_sequence<kRendererOptionCount>());
   def_method<PyRenderer>(
       renderer, "render",
       "One rotation (3, 3) -> image (H, W) float32; a batch (B, 3, 3) -> (B, H, W).\n"

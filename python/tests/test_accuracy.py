@@ -9,7 +9,7 @@ import pytest
 import fvr
 from conftest import rel_l2
 from tolerances import (GEOMETRY_KAISER_BESSEL, KAISER_BESSEL_PAD2, RAYCAST_ANALYTIC,
-                        TRILINEAR_PAD2, BATCH_VS_SINGLE)
+                        SHEPP_LOGAN_HARD_EDGES, TRILINEAR_PAD2, BATCH_VS_SINGLE)
 
 # Five oblique views (azimuth, elevation, roll), none on an axis.
 OBLIQUE = [(30, 20, 0), (75, -35, 10), (142, 12, -25), (205, 48, 5), (318, -15, 60)]
@@ -121,8 +121,9 @@ def test_numpy_gaussians_raycast():
 
 
 def test_shepp_logan_projection_is_consistent():
-    # Ellipsoids are not band-limited: only a coarse check that the image is the phantom's
-    # (its mass is right to 1%: the integral of every projection is the volume's total).
+    # Ellipsoids are not band-limited: a coarse check that the image is the phantom's. Its mass
+    # is right to 1% (the integral of every projection is the volume's total), which a mirrored
+    # or transposed image would keep; so also the picture, to the bound of point-sampled edges.
     ph = fvr.make_phantom("shepp-logan", 64)
     vol = fvr.sample_phantom(ph, 64)
     r = fvr.Renderer(vol, filter="kb:6")
@@ -132,3 +133,5 @@ def test_shepp_logan_projection_is_consistent():
     total = vol.array.sum(dtype=np.float64)  # voxel volume 1
     assert abs(img.sum(dtype=np.float64) - total) < 1e-2 * total
     assert abs(exact.sum(dtype=np.float64) - total) < 2e-2 * total
+    assert rel_l2(img, exact) < SHEPP_LOGAN_HARD_EDGES
+    assert rel_l2(img[:, ::-1], exact) > 2 * SHEPP_LOGAN_HARD_EDGES  # the bound tells them apart

@@ -84,7 +84,9 @@ def test_version_and_info():
     assert re.match(r"\d+\.\d+\.\d+", fvr.__version__)
     assert "CPU backend" in fvr.build_info()
     assert fvr.backend_available("cpu")
-    assert issubclass(fvr.Error, ValueError)
+    # The categories (test_hostile.py: "hierarchy"); fvr.Error itself is none of them.
+    assert not issubclass(fvr.Error, ValueError)
+    assert issubclass(fvr.ArgumentError, ValueError) and issubclass(fvr.DeviceError, RuntimeError)
 
 
 # ---- rotations: the formulas of geometry.hpp, written out here --------------------------------
@@ -188,6 +190,12 @@ def test_render_shapes_and_out(blob):
     rot = fvr.rotation_from_azimuth_elevation(10, 20)
     one = r.render(rot)
     assert one.shape == (h, w) and one.dtype == np.float32 and one.flags.c_contiguous
+    # The stage times of that call (and of the preparation): each stage measured, and the
+    # whole call spans its stages (the CPU backend has no upload).
+    t = r.times
+    assert t["prepare_ms"] > 0 and t["fft3d_ms"] > 0 and t["upload_ms"] == 0, t
+    assert min(t["slice_ms"], t["ifft2d_ms"], t["crop_ms"]) > 0, t
+    assert t["total_ms"] >= (t["slice_ms"] + t["ifft2d_ms"] + t["crop_ms"]) * (1 - 1e-9), t
     batch = r.render(np.stack([rot, rot]))
     assert batch.shape == (2, h, w)
     out = np.full((h, w), np.nan, dtype=np.float32)
@@ -200,7 +208,7 @@ def test_render_shapes_and_out(blob):
     np.testing.assert_allclose(r.render(rot.astype(np.float32)), one, rtol=0, atol=1e-4 * one.max())
     np.testing.assert_array_equal(r.render(rot.tolist()), one)
     assert r.render(np.zeros((0, 3, 3))).shape == (0, h, w)
-    assert r.times["total_ms"] >= 0 and r.memory["padded"] == (64, 56, 48)
+    assert r.memory["padded"] == (64, 56, 48)
     assert "fourier/cpu kb:5 pad 2" in r.description
     assert not r.renders_to_device
 
@@ -219,6 +227,31 @@ def test_threads_release_the_gil(blob):
         x.join()
     np.testing.assert_array_equal(res["a"], ref)
     np.testing.assert_array_equal(res["b"], ref)
+
+
+def test_renderers_made_and_dropped_in_threads(blob):
+    # One thread drops a Renderer (its FFTW plans destroyed) while others build theirs (FFTW
+    # plans made): the planner lock covers both (tests/test_threads.cpp checks it under
+    # ThreadSanitizer, scripts/tsan.sh).
+    ref = fvr.Renderer(blob, threads=1).render(np.eye(3))
+    errors = []
+
+    def work():
+        try:
+            for _ in range(6):
+                r = fvr.Renderer(blob, threads=1)
+                np.testing.assert_allclose(r.render(np.eye(3)), ref, rtol=0,
+                                           atol=1e-5 * float(np.abs(ref).max()))
+                del r
+        except Exception as e:  # noqa: BLE001 (reported below, with the thread's error)
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for x in threads:
+        x.start()
+    for x in threads:
+        x.join()
+    assert not errors, errors
 
 
 def longest_stall(func, *args):
@@ -396,7 +429,11 @@ def test_write_and_read_back(tmp_path, blob):
     np.testing.assert_array_equal(raw.array, blob.array)
     assert raw.spacing == (1.0, 2.0, 3.0)
     m = fvr.map_intensity(img)
-    assert m.shape == img.shape and m.min() >= 0 and m.max() <= 1
+    # The default mapping, computed here: the 0.5th and 99.5th percentiles (linear between order
+    # statistics, as NumPy's default) to 0 and 1, clamped.
+    lo, hi = np.percentile(img.astype(np.float64), [0.5, 99.5])
+    assert m.shape == img.shape and m.dtype == np.float32 and hi > lo
+    np.testing.assert_allclose(m, np.clip((img - lo) / (hi - lo), 0, 1), rtol=0, atol=1e-6)
     fvr.write_png(str(tmp_path / "a.png"), m, bits=16)
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(fvr.Error, match="unknown intensity map"):

@@ -37,17 +37,19 @@ def test_matches_cli(cli, tmp_path, cli_args, kwargs, views):
 
 
 def test_cli_errors_match(cli, tmp_path):
-    # The same one-line message as the command line for the same mistake.
+    # The same one-line message as the command line for the same mistake, and the same
+    # category: the exit code of ArgumentError (3) and of FileError (5).
     proc = run_cli(cli, "render", "phantom:gaussians:16", "--filter", "bogus", "-o",
                    tmp_path / "x.nrrd")
-    assert proc.returncode != 0
+    assert proc.returncode == 3
     line = proc.stderr.strip().splitlines()[-1]
     assert line.startswith("fvr: error: ")
-    with pytest.raises(fvr.Error) as e:
+    with pytest.raises(fvr.ArgumentError) as e:
         fvr.Renderer(np.ones((4, 4, 4), np.float32), filter="bogus")
     assert str(e.value) in line
     missing = tmp_path / "missing.nrrd"
     proc = run_cli(cli, "render", missing, "-o", tmp_path / "y.nrrd")
-    with pytest.raises(fvr.Error) as e:
+    assert proc.returncode == 5
+    with pytest.raises(fvr.FileError) as e:
         fvr.read_volume(str(missing))
     assert str(e.value) in proc.stderr

@@ -535,7 +535,7 @@ case("out_of_memory_is_memory_error", """
     try:
         fvr.sample_phantom(phantom(), 10 ** 6)
     except MemoryError as e:
-        assert isinstance(e, fvr.Error) and isinstance(e, ValueError)
+        assert isinstance(e, fvr.Error) and not isinstance(e, (ValueError, OSError, RuntimeError))
         raise
     """, expect="OutOfMemoryError")
 
@@ -620,7 +620,7 @@ ITK_LIKE = ("/build/itk/Modules/IO/NRRD/src/itkNrrdImageIO.cxx:345:\\nITK ERROR:
 for kind, expect, match in [
     ("Error", "Error", "^m$"), ("FileError", "FileError", "^m$"),
     ("FormatError", "FormatError", "^m$"), ("ArgumentError", "ArgumentError", "^m$"),
-    ("MemoryError", "OutOfMemoryError", "^m$"),
+    ("MemoryError", "OutOfMemoryError", "^m$"), ("DeviceError", "DeviceError", "^m$"),
     ("bad_alloc", "OutOfMemoryError", "fvr._raise_cpp: out of memory"),
     ("length_error", "OutOfMemoryError", "too large"),
     ("filesystem_error", "FileError", "m"),
@@ -641,19 +641,23 @@ case("cpp_exception_plain_error_class", """
     try:
         fvr._fvr._raise_cpp("runtime_error", "x")
     except fvr.Error as e:
-        assert type(e) is fvr.Error and isinstance(e, ValueError)
+        assert type(e) is fvr.Error
+        assert not isinstance(e, (ValueError, OSError, MemoryError, RuntimeError)), type(e).__mro__
         raise
     """, expect="Error")
 
 case("hierarchy", """
-    assert issubclass(fvr.Error, ValueError)
-    assert issubclass(fvr.FileError, fvr.Error) and issubclass(fvr.FileError, OSError)
-    assert issubclass(fvr.FormatError, fvr.Error)
-    assert issubclass(fvr.ArgumentError, fvr.Error) and issubclass(fvr.ArgumentError, TypeError)
-    assert issubclass(fvr.OutOfMemoryError, fvr.Error)
-    assert issubclass(fvr.OutOfMemoryError, MemoryError)
+    # Each category is an fvr.Error and the built-in exception of its kind, and no other.
+    kinds = (ValueError, OSError, MemoryError, RuntimeError)
+    for cls, kind in [(fvr.ArgumentError, ValueError), (fvr.FormatError, ValueError),
+                      (fvr.FileError, OSError), (fvr.OutOfMemoryError, MemoryError),
+                      (fvr.DeviceError, RuntimeError)]:
+        assert issubclass(cls, fvr.Error) and issubclass(cls, kind), cls
+        assert [k for k in kinds if issubclass(cls, k)] == [kind], cls
+    assert not issubclass(fvr.Error, kinds)
+    assert issubclass(fvr.ArgumentError, TypeError)  # as pybind11's wrong-type errors were
     for cls in (fvr.Error, fvr.FileError, fvr.FormatError, fvr.ArgumentError,
-                fvr.OutOfMemoryError):
+                fvr.OutOfMemoryError, fvr.DeviceError):
         assert cls.__module__ == "fvr", cls
         e = pickle.loads(pickle.dumps(cls("a message")))
         assert type(e) is cls and str(e) == "a message"
@@ -662,6 +666,50 @@ case("hierarchy", """
     except TypeError as e:  # what pybind11 raised for a wrong type, before fvr.ArgumentError
         assert isinstance(e, ValueError)
     """, expect=None)
+
+# Each category from a real failing input, caught as the built-in exception of its kind.
+case("category_argument_is_value_error", """
+    try:
+        renderer(pad=9)
+    except ValueError as e:
+        assert type(e) is fvr.ArgumentError, type(e)
+        raise
+    """, expect="ArgumentError", match="padding factor")
+case("category_format_is_value_error", """
+    (TMP / 'bad.nrrd').write_bytes(b'NRRD0004\\ntype: uint8\\ndimension: 3\\nsizes: 4 4 4\\n'
+                                   b'encoding: raw\\n\\n' + bytes(10))
+    try:
+        fvr.read_volume(TMP / 'bad.nrrd')
+    except ValueError as e:
+        assert type(e) is fvr.FormatError, type(e)
+        raise
+    """, expect="FormatError", match="bad.nrrd")
+case("category_file_is_os_error", """
+    try:
+        fvr.read_volume(TMP / 'nowhere' / 'x.nrrd')
+    except OSError as e:
+        assert type(e) is fvr.FileError, type(e)
+        raise
+    """, expect="FileError", match="x.nrrd")
+case("category_memory_is_memory_error", """
+    os.environ["FVR_MEMORY_LIMIT"] = "1000000"
+    try:
+        fvr.Renderer(np.ones((64, 64, 64), np.float32))
+    except MemoryError as e:
+        assert type(e) is fvr.OutOfMemoryError, type(e)
+        raise
+    finally:
+        del os.environ["FVR_MEMORY_LIMIT"]
+    """, expect="OutOfMemoryError")
+case("category_device_is_runtime_error", """
+    if fvr.backend_available("cuda"):  # nothing to refuse: what a machine without a GPU raises
+        raise fvr.DeviceError("a GPU is present")
+    try:
+        renderer(backend="cuda")
+    except RuntimeError as e:
+        assert type(e) is fvr.DeviceError, type(e)
+        raise
+    """, expect="DeviceError", match="CUDA|GPU|cuda")
 
 # What works stays working.
 case("read_volume_header_and_files", """

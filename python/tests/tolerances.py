@@ -21,6 +21,12 @@ GEOMETRY_KAISER_BESSEL = 1e-4
 # Gaussian of sigma >= 2.5 voxels: ~2% at the peak, about half that in L2.
 RAYCAST_ANALYTIC = 2e-2
 
+# The point-sampled Shepp-Logan head (64^3, kb:6) against its exact line integrals, azimuth 40,
+# elevation 25: the hard edges' samples alias, measured 9.8e-2 (0.09 for the ray sum of the same
+# voxels); the same image mirrored in u or v, transposed, or the view at azimuth -40 is 0.36 to
+# 0.47 from it, so the bound still tells the picture from a wrong one.
+SHEPP_LOGAN_HARD_EDGES = 0.15
+
 # tests/tolerances.hpp kBatchVsSingle: a batch runs the same arithmetic with a one-thread FFT
 # plan; FFTW may choose other codelets, so only rounding differs.
 BATCH_VS_SINGLE = 1e-6

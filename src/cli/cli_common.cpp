@@ -14,13 +14,6 @@
 namespace fvr::cli {
 
 namespace {
-// A number as %g: "1e-12", not std::to_string's "0.000000".
-std::string g6(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
 std::string trim(const std::string& s) {
   const char* ws = " \t\r\n";
   std::size_t a = s.find_first_not_of(ws);
@@ -92,15 +85,15 @@ double parse_number(const std::string& text, const std::string& what) {
     if (used == t.size() && std::isfinite(v)) return v;
   } catch (const std::exception&) {
   }
-  throw Error(what + ": '" + text + "' is not a finite number");
+  throw ArgumentError(what + ": '" + text + "' is not a finite number");
 }
 
 std::vector<double> parse_numbers(const std::string& text, const std::string& what,
                                   std::size_t min_count, std::size_t max_count, bool allow_x) {
   std::vector<std::string> parts = split_list(text, allow_x);
   if (parts.size() < min_count || parts.size() > max_count)
-    throw Error(what + ": expected " + count_text(min_count, max_count) + " separated by " +
-                (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
+    throw ArgumentError(what + ": expected " + count_text(min_count, max_count) + " separated by " +
+                        (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
   std::vector<double> out;
   for (const std::string& p : parts) out.push_back(parse_number(p, what));
   return out;
@@ -111,8 +104,8 @@ std::vector<std::int64_t> parse_integers(const std::string& text, const std::str
                                          bool allow_x) {
   std::vector<std::string> parts = split_list(text, allow_x);
   if (parts.size() < min_count || parts.size() > max_count)
-    throw Error(what + ": expected " + count_text(min_count, max_count) + " separated by " +
-                (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
+    throw ArgumentError(what + ": expected " + count_text(min_count, max_count) + " separated by " +
+                        (allow_x ? "'x' or commas" : "commas") + ", got '" + text + "'");
   std::vector<std::int64_t> out;
   for (const std::string& p : parts) {
     try {
@@ -124,7 +117,7 @@ std::vector<std::int64_t> parse_integers(const std::string& text, const std::str
       }
     } catch (const std::exception&) {
     }
-    throw Error(what + ": '" + p + "' is not an integer");
+    throw ArgumentError(what + ": '" + p + "' is not an integer");
   }
   return out;
 }
@@ -141,11 +134,11 @@ std::optional<PhantomInput> parse_phantom_input(const std::string& input) {
     rest.resize(c);
     std::vector<std::int64_t> v = parse_integers(n, "phantom size in '" + input + "'", 1, 1);
     if (v[0] < 2 || v[0] > 4096)
-      throw Error("phantom size in '" + input + "' must be between 2 and 4096 voxels");
+      throw ArgumentError("phantom size in '" + input + "' must be between 2 and 4096 voxels");
     p.n = v[0];
   }
   if (rest.empty())
-    throw Error(
+    throw ArgumentError(
         "'" + input +
         "': name the phantom (gaussians, gaussians-box, shepp-logan, shepp-logan-hard), e.g. "
         "phantom:shepp-logan:256");
@@ -196,8 +189,9 @@ bool is_phantom_input(const InputArgs& args) {
 LoadedInput load_input(const InputArgs& args, const RenderOptions* opt,
                        const std::function<void(const VolumeHeader&)>& on_header) {
   if (args.input.empty()) throw ArgumentError("no input given");
-  if (!std::isfinite(args.read_timeout) || args.read_timeout < 0 || args.read_timeout > 1e6)
-    throw ArgumentError("--read-timeout: must be 0 (automatic) to 1e6 seconds");
+  if (!(args.read_timeout >= 0 && args.read_timeout <= max_read_timeout_s))  // phantoms too
+    throw ArgumentError("--read-timeout: must be 0 (automatic) to " +
+                        std::to_string(static_cast<long long>(max_read_timeout_s)) + " seconds");
   LoadedInput in;
   in.name = args.input;
   if (!args.raw_dims.empty()) {
@@ -313,25 +307,23 @@ RenderOptions make_render_options(const RendererArgs& a) {
   o.method = parse_method(a.method);
   o.backend = parse_backend(a.backend);
   o.filter = parse_filter(a.filter);
-  if (!std::isfinite(a.pad) || a.pad < 1.0 || a.pad > 8.0)
-    throw Error("--pad: the padding factor must be between 1 and 8, got " + fixed(a.pad, 3));
   o.pad = a.pad;
-  resolve_filter(o.filter, o.pad);  // rejects bad widths now, before any reading
   o.compensate = !a.no_compensation;
   o.full_period = a.full_period;
   o.spectrum_order = parse_spectrum_order(a.spectrum_order);
   if (!a.size.empty()) {
     std::vector<std::int64_t> s = parse_integers(a.size, "--size", 1, 2, true);
-    for (std::int64_t v : s)
-      if (v <= 0 || v > 16384)
-        throw Error("--size: pixels per side must be 1 to 16384, got " + a.size);
+    for (std::int64_t v : s)  // 0 would mean the default; the bound comes before the cast
+      if (v <= 0 || v > max_detector_side)
+        throw ArgumentError("--size: pixels per side must be 1 to " +
+                            std::to_string(max_detector_side) + ", got " + a.size);
     o.detector.width = static_cast<int>(s[0]);
     o.detector.height = static_cast<int>(s.size() > 1 ? s[1] : s[0]);
   }
   if (!a.pixel.empty()) {
     std::vector<double> p = parse_numbers(a.pixel, "--pixel", 1, 2);
     for (double v : p)
-      if (!(v > 0)) throw Error("--pixel: pixel sizes must be positive, got " + a.pixel);
+      if (!(v > 0)) throw ArgumentError("--pixel: pixel sizes must be positive, got " + a.pixel);
     o.detector.du = p[0];
     o.detector.dv = p.size() > 1 ? p[1] : p[0];
   }
@@ -339,13 +331,9 @@ RenderOptions make_render_options(const RendererArgs& a) {
     std::vector<double> c = parse_numbers(a.centre, "--centre", 3, 3);
     o.centre = Vec3{c[0], c[1], c[2]};
   }
-  if (!std::isfinite(a.step) || !(a.step >= min_ray_step) || a.step > 4)
-    throw ArgumentError("--step: the ray step must be in [0.001, 4] voxels, got " + g6(a.step));
   o.ray_step = a.step;
-  if (a.threads < 0 || a.threads > max_threads)
-    throw ArgumentError("--threads: must be 0 (all cores) to " + std::to_string(max_threads) +
-                        ", got " + std::to_string(a.threads));
   o.threads = a.threads;
+  validate(o);  // the library's bounds, before any reading
   return o;
 }
 

@@ -9,7 +9,6 @@
 #include <iostream>
 #include <limits>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -21,13 +20,18 @@
 #include "fvr/geometry.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr_config.hpp"
+#if FVR_HAVE_JSON  // --json (FVR_WITH_JSON); without it, --json is a one-line error
+#include <nlohmann/json.hpp>
+#endif
 
 namespace fvr::cli {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
+#if FVR_HAVE_JSON
 using nlohmann::json;
+#endif
 
 constexpr double kElevation = 20.0;  // the timed views: a turntable at this elevation
 constexpr double kCheckAzimuth = 30.0, kCheckElevation = 20.0;  // the validated view
@@ -59,10 +63,12 @@ struct Stat {
     const std::size_t n = s.size();
     return n % 2 ? s[n / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]);
   }
+#if FVR_HAVE_JSON
   json to_json() const {
     if (empty()) return nullptr;
     return {{"min", min()}, {"median", median()}, {"samples", samples}};
   }
+#endif
 };
 
 struct SizeResult {
@@ -92,6 +98,7 @@ double relative_l2(const std::vector<float>& a, const std::vector<float>& ref) {
   return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
 }
 
+#if FVR_HAVE_JSON
 std::string iso_date() {
   std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -100,6 +107,7 @@ std::string iso_date() {
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
 }
+#endif
 
 std::vector<std::string> lines_of(const std::string& s) {
   std::vector<std::string> out;
@@ -297,6 +305,7 @@ void print_table(const std::vector<SizeResult>& results, const RenderOptions& op
   for (const std::string& s : skipped) std::cout << s << "\n";
 }
 
+#if FVR_HAVE_JSON
 json stat_block(const SizeResult& r, const BenchArgs& a) {
   json j;
   j["size"] = r.label;
@@ -350,36 +359,43 @@ void write_json_file(const json& j, const std::string& path) {
   const std::string tmp = path + ".fvr-tmp";
   {
     std::ofstream f(tmp);
-    if (!f) throw Error("cannot write '" + path + "'");
+    if (!f) throw FileError("cannot write '" + path + "'");
     f << j.dump(2) << "\n";
-    if (!f) throw Error("write to '" + path + "' failed (disk full?)");
+    if (!f) throw FileError("write to '" + path + "' failed (disk full?)");
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
-    throw Error("cannot write '" + path + "'");
+    throw FileError("cannot write '" + path + "'");
   }
 }
+#endif
 
 int run_bench(const BenchArgs& a) {
   RenderOptions opt = make_render_options(a.renderer);
   opt.method = Method::fourier;  // the ray sum is timed beside it with --raycast
   if (a.views < 1 || a.repeats < 1 || a.batch < 1)
-    throw Error("--views, --repeats and --batch must be at least 1");
+    throw ArgumentError("--views, --repeats and --batch must be at least 1");
   std::vector<std::int64_t> sizes;
   const bool have_input = !a.input.input.empty();
   if (!have_input) {
     sizes = parse_integers(a.sizes, "--sizes", 1, 64);
     for (std::int64_t n : sizes) {
       if (n < 4 || n > 4096)
-        throw Error("--sizes: sizes must be 4 to 4096 voxels, got " + std::to_string(n));
+        throw ArgumentError("--sizes: sizes must be 4 to 4096 voxels, got " + std::to_string(n));
       gaussian_phantom({n, n, n}, {1, 1, 1});  // throws now, not mid-table, if n is too small
     }
   }
+#if !FVR_HAVE_JSON
+  if (!a.json.empty())
+    throw ArgumentError(
+        "--json needs nlohmann_json, which this build of fvr was configured without "
+        "(FVR_WITH_JSON)");
+#endif
   if (!a.json.empty()) check_writable(a.json);
   if (opt.backend == Backend::cuda && !backend_available(Backend::cuda))
-    throw Error("the CUDA backend is not available in this build or on this machine");
+    throw DeviceError("the CUDA backend is not available in this build or on this machine");
 
   std::optional<LoadedInput> in;
   if (have_input) in = load_input(a.input, &opt);  // before any output: errors print alone
@@ -446,6 +462,7 @@ int run_bench(const BenchArgs& a) {
     }
   }
 
+#if FVR_HAVE_JSON
   if (!a.json.empty()) {
     json j;
     j["tool"] = "fvr bench";
@@ -476,6 +493,7 @@ int run_bench(const BenchArgs& a) {
     write_json_file(j, a.json);
     if (!a.quiet) std::cout << "wrote " << a.json << "\n";
   }
+#endif
   if (failed) throw Error("some sizes failed (see the table)");
   return 0;
 }

@@ -27,13 +27,14 @@ int run_phantom(const PhantomArgs& a) {
   }
   for (std::int64_t d : dims)
     if (d < 2 || d > 4096)
-      throw Error("phantom dimensions must be 2 to 4096 voxels, got " + dims_text(dims));
+      throw ArgumentError("phantom dimensions must be 2 to 4096 voxels, got " + dims_text(dims));
   Vec3 spacing{1.0, 1.0, 1.0};
   if (!a.spacing.empty()) {
     std::vector<double> s = parse_numbers(a.spacing, "--spacing", 1, 3);
     spacing = s.size() == 3 ? Vec3{s[0], s[1], s[2]} : Vec3{s[0], s[0], s[0]};
     for (double v : spacing)
-      if (!(v > 0)) throw Error("--spacing: voxel spacing must be positive, got " + a.spacing);
+      if (!(v > 0))
+        throw ArgumentError("--spacing: voxel spacing must be positive, got " + a.spacing);
   }
   check_writable(a.output);
   Phantom ph = make_phantom(a.name, dims, spacing);

@@ -17,6 +17,7 @@
 #include "fvr/geometry.hpp"
 #include "fvr/image.hpp"
 #include "fvr/io.hpp"
+#include "fvr_config.hpp"
 
 namespace fvr::cli {
 
@@ -180,20 +181,31 @@ int run_render(RenderArgs& a) {
   const std::string ext = file_extension(a.output);
   const bool png = ext == ".png";
   if (!png && !is_volume_image_ext(ext))
-    throw Error("output '" + a.output + "': " +
-                (ext.empty() ? std::string("no extension") : "unknown extension '" + ext + "'") +
-                " (use .png, or .nrrd .nhdr .mha .mhd .tif .tiff for float32 line integrals)");
+    throw ArgumentError(
+        "output '" + a.output +
+        "': " + (ext.empty() ? std::string("no extension") : "unknown extension '" + ext + "'") +
+        " (use .png, or .nrrd .nhdr .mha .mhd .tif .tiff for float32 line integrals)");
+  if (png && !FVR_HAVE_PNG)
+    throw ArgumentError(
+        "output '" + a.output +
+        "': PNG output needs libpng, which this build of fvr was configured without "
+        "(FVR_WITH_PNG)" + std::string(FVR_HAVE_ITK ? "; write .nrrd .mha .tif instead" : ""));
+  if (!png && !FVR_HAVE_ITK)
+    throw ArgumentError(
+        "output '" + a.output +
+        "': float32 images need ITK, which this build of fvr was configured without "
+        "(FVR_WITH_ITK)");
   IntensityMap map = parse_intensity_map(a.map);
   if (a.exp_opt->count()) {
-    if (!(a.mu > 0)) throw Error("--exp: the attenuation MU must be positive");
+    if (!(a.mu > 0)) throw ArgumentError("--exp: the attenuation MU must be positive");
     map.transmission = true;
     map.mu = a.mu;
   }
   map.invert = a.invert;
   if (!png &&
       (a.map_opt->count() || a.exp_opt->count() || a.invert_opt->count() || a.bits_opt->count()))
-    throw Error("--map, --exp, --invert and --bits apply to PNG output only; '" + a.output +
-                "' gets the float32 line integrals");
+    throw ArgumentError("--map, --exp, --invert and --bits apply to PNG output only; '" + a.output +
+                        "' gets the float32 line integrals");
 
   // The list of views is memory too: a turntable of 2e8 views is refused before it is made.
   std::vector<Mat3> from_file;
@@ -271,8 +283,9 @@ int run_render(RenderArgs& a) {
   // No image with Inf or NaN is written as if it were a result.
   for (std::size_t i = 0; i < pixels.size(); ++i)
     if (!std::isfinite(pixels[i]))
-      throw Error("view " + std::to_string(i / per_view) +
-                  " has non-finite pixels (the volume's values overflow float32); nothing written");
+      throw ArgumentError("view " + std::to_string(i / per_view) +
+                          " has non-finite pixels (the volume's values overflow float32); "
+                          "nothing written");
 
   auto t_write = Clock::now();
   in_stage("writing " + a.output, [&] {

@@ -36,7 +36,7 @@ struct ViewArgs {
 int run_view(const ViewArgs& a) {
 #ifndef FVR_HAVE_VIEWER
   (void)a;
-  throw Error(
+  throw ArgumentError(
       "fvr was built without the viewer (FVR_WITH_VIEWER=OFF, or GLFW, EGL, OpenGL, Dear ImGui "
       "or giflib missing at build time); 'fvr render' writes the same projections to files");
 #else
@@ -46,15 +46,16 @@ int run_view(const ViewArgs& a) {
   cfg.initial_view = rotation_from_azimuth_elevation(v[0], v[1], v.size() > 2 ? v[2] : 0.0);
   cfg.map = parse_intensity_map(a.map);
   if (a.exp_opt->count()) {
-    if (!(a.mu > 0)) throw Error("--exp: the attenuation MU must be positive");
+    if (!(a.mu > 0)) throw ArgumentError("--exp: the attenuation MU must be positive");
     cfg.map.transmission = true;
     cfg.map.mu = a.mu;
   }
   cfg.map.invert = a.invert;
   if (a.headless && !a.events.empty())
-    throw Error("--events replays input in the window; in --headless mode use --script");
+    throw ArgumentError("--events replays input in the window; in --headless mode use --script");
   if (!a.headless && !a.script.empty())
-    throw Error("--script is for --headless mode; to replay input in the window use --events");
+    throw ArgumentError(
+        "--script is for --headless mode; to replay input in the window use --events");
   cfg.script = a.headless ? a.script : a.events;
   cfg.out_dir = a.out_dir;
   cfg.turntable = a.turntable;
@@ -64,7 +65,7 @@ int run_view(const ViewArgs& a) {
   cfg.fps = a.fps;
   std::vector<std::int64_t> ws = parse_integers(a.window_size, "--window-size", 2, 2, true);
   if (ws[0] < 16 || ws[1] < 16 || ws[0] > 16384 || ws[1] > 16384)
-    throw Error("--window-size: 16 to 16384 pixels a side, got " + a.window_size);
+    throw ArgumentError("--window-size: 16 to 16384 pixels a side, got " + a.window_size);
   cfg.window_width = static_cast<int>(ws[0]);
   cfg.window_height = static_cast<int>(ws[1]);
   cfg.panel = !a.no_panel;

@@ -1,11 +1,13 @@
 // The `fvr` command: subcommands render, phantom, info, bench and view. Every failure is one line
-// on stderr, "fvr: error: ...", and a non-zero exit (1 for errors, 2 for usage errors).
+// on stderr, "fvr: error: ...", and a non-zero exit code that tells its category (kExitCodes).
 #include <pthread.h>
 
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <new>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -20,6 +22,41 @@ namespace fvr::cli {
 Command add_view_command(CLI::App& parent);  // cmd_view.cpp
 
 namespace {
+
+// The exit codes: one per category of fvr::Error (include/fvr/error.hpp), 2 for a command line
+// CLI11 cannot parse. `fvr --help` prints this table; the README's Reliability section has it.
+struct ExitCode {
+  int code;
+  const char* meaning;
+};
+constexpr int kExitInternal = 1, kExitUsage = 2, kExitArgument = 3, kExitFormat = 4, kExitFile = 5,
+              kExitMemory = 6, kExitDevice = 7;
+constexpr ExitCode kExitCodes[] = {
+    {0, "success"},
+    {kExitInternal, "internal error: a failure no input explains (please report it)"},
+    {kExitUsage, "malformed command line: unknown option, missing or unparsable value"},
+    {kExitArgument, "bad argument: an option's value is out of range or malformed"},
+    {kExitFormat, "bad input file: malformed, truncated or out of bounds content"},
+    {kExitFile, "file access: missing, unreadable, not writable, or would overwrite an input"},
+    {kExitMemory, "out of memory: not enough host or device memory"},
+    {kExitDevice, "device fault: a CUDA or cuFFT error, or no usable GPU"},
+};
+
+std::string exit_code_table() {
+  std::string s = "\nExit codes:\n";
+  for (const ExitCode& e : kExitCodes) s += "  " + std::to_string(e.code) + "  " + e.meaning + "\n";
+  return s + "  128+N  killed by signal N (SIGINT, SIGTERM, SIGHUP remove unfinished outputs)";
+}
+
+// The category's exit code; most-derived class first.
+int exit_code(const fvr::Error& e) {
+  if (dynamic_cast<const fvr::ArgumentError*>(&e)) return kExitArgument;
+  if (dynamic_cast<const fvr::FormatError*>(&e)) return kExitFormat;
+  if (dynamic_cast<const fvr::FileError*>(&e)) return kExitFile;
+  if (dynamic_cast<const fvr::MemoryError*>(&e)) return kExitMemory;
+  if (dynamic_cast<const fvr::DeviceError*>(&e)) return kExitDevice;
+  return kExitInternal;
+}
 
 void report(const std::string& message) {
   std::string m = message;
@@ -72,7 +109,7 @@ int run(int argc, char** argv) {
       "fvr"};
   app.set_version_flag("--version", FVR_VERSION);
   app.require_subcommand(1);
-  app.footer("\nRun 'fvr COMMAND --help' for a command's options.");
+  app.footer("\nRun 'fvr COMMAND --help' for a command's options.\n" + exit_code_table());
   std::vector<Command> commands = {add_render_command(app), add_phantom_command(app),
                                    add_info_command(app), add_bench_command(app),
                                    add_view_command(app)};
@@ -94,7 +131,7 @@ int run(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     report(e.what());
-    return 2;
+    return kExitUsage;
   }
   for (const Command& c : commands)
     if (c.app->parsed()) return c.run();
@@ -136,10 +173,18 @@ int main(int argc, char** argv) {
     return fvr::cli::run(argc, argv);
   } catch (const fvr::Error& e) {
     fvr::cli::report(e.what());
+    return fvr::cli::exit_code(e);
   } catch (const std::bad_alloc&) {
     fvr::cli::report("out of memory (no stage named it: please report this)");
+    return fvr::cli::kExitMemory;
+  } catch (const std::length_error& e) {  // a size too large to allocate (as Python maps it)
+    fvr::cli::report(std::string("out of memory: ") + e.what());
+    return fvr::cli::kExitMemory;
+  } catch (const std::filesystem::filesystem_error& e) {
+    fvr::cli::report(e.what());
+    return fvr::cli::kExitFile;
   } catch (const std::exception& e) {
     fvr::cli::report(e.what());
   }
-  return 1;
+  return fvr::cli::kExitInternal;
 }

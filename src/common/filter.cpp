@@ -119,7 +119,7 @@ FilterParams resolve_filter(const FilterSpec& f, double pad) {
   p.kind = f.kind;
   double w = (has_width(f.kind) && f.width > 0) ? f.width : default_width(f.kind);
   if (has_width(f.kind) && f.width != 0 && (!(f.width >= 2) || f.width > 16))
-    throw Error("filter width must be between 2 and 16, got " + std::to_string(f.width));
+    throw ArgumentError("filter width must be between 2 and 16, got " + std::to_string(f.width));
   p.width = static_cast<float>(w);
   p.taps = static_cast<int>(std::ceil(w - 1e-9));
   if (f.kind == FilterKind::kaiser_bessel) {
@@ -129,7 +129,7 @@ FilterParams resolve_filter(const FilterSpec& f, double pad) {
       double b2 = w * w / (s * s) * (s - 0.5) * (s - 0.5) - 0.8;
       beta = 3.14159265358979323846 * std::sqrt(std::max(b2, 0.1));
     }
-    if (!(beta > 0) || beta > 80) throw Error("Kaiser-Bessel beta must be in (0, 80]");
+    if (!(beta > 0) || beta > 80) throw ArgumentError("Kaiser-Bessel beta must be in (0, 80]");
     p.beta = static_cast<float>(beta);
   }
   return p;

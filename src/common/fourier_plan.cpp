@@ -43,9 +43,9 @@ std::string g6(double v) {
 constexpr std::int64_t kMaxPadded = 1 << 14;
 }  // namespace
 
+// `opt` has passed validate() (make_renderer, plan_memory); what depends on the volume is
+// checked here.
 FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
-  if (!(opt.pad >= 1.0) || !std::isfinite(opt.pad) || opt.pad > 8.0)
-    throw Error("padding factor must be between 1 and 8, got " + g6(opt.pad));
   FourierPlan plan;
   plan.dims = dims;
   plan.spacing = spacing;
@@ -54,8 +54,6 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
 
   Vec3 centre = opt.centre ? *opt.centre : default_centre_index(dims);
   for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(centre[a]) || std::fabs(centre[a]) > 1e9)
-      throw ArgumentError("rotation centre must be finite and within 1e9 voxels of the volume");
     if (dims[a] <= 0 || dims[a] > kMaxPadded)
       throw ArgumentError("volume dimension " + std::to_string(dims[a]) + " along " + "xyz"[a] +
                           " is out of range (1 to " + std::to_string(kMaxPadded) + ")");
@@ -78,7 +76,7 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
       os << "rotation centre " << centre[a] << " on axis " << "xyz"[a]
          << " is too far from the volume for padding " << opt.pad
          << " (the volume must lie within half the padded size of it); increase the padding";
-      throw Error(os.str());
+      throw ArgumentError(os.str());
     }
     auto& w = plan.weights[a];
     w.resize(static_cast<std::size_t>(dims[a]));
@@ -120,8 +118,8 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
   plan.mu = period(plan.detector.width, plan.detector.du);
   plan.mv = period(plan.detector.height, plan.detector.dv);
   if (plan.mu > kMaxPadded || plan.mv > kMaxPadded)
-    throw Error("the detector's pixels are too small for this volume (inverse FFT of " +
-                std::to_string(plan.mu) + " x " + std::to_string(plan.mv) + ")");
+    throw ArgumentError("the detector's pixels are too small for this volume (inverse FFT of " +
+                        std::to_string(plan.mu) + " x " + std::to_string(plan.mv) + ")");
   return plan;
 }
 

@@ -45,18 +45,19 @@ double determinant(const Mat3& a) {
 
 void validate_rotation(const Mat3& r, double tol) {
   for (double x : r)
-    if (!std::isfinite(x)) throw Error("invalid rotation " + format_matrix(r) + ": not finite");
+    if (!std::isfinite(x))
+      throw ArgumentError("invalid rotation " + format_matrix(r) + ": not finite");
   Mat3 rtr = multiply(transpose(r), r);
   double dev = 0.0;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) dev = std::max(dev, std::fabs(rtr[3 * i + j] - (i == j ? 1.0 : 0.0)));
   if (dev > tol)
-    throw Error("invalid rotation " + format_matrix(r) + ": not orthonormal (|R^T R - I| = " +
-                std::to_string(dev) + ")");
+    throw ArgumentError("invalid rotation " + format_matrix(r) +
+                        ": not orthonormal (|R^T R - I| = " + std::to_string(dev) + ")");
   double det = determinant(r);
   if (std::fabs(det - 1.0) > tol)
-    throw Error("invalid rotation " + format_matrix(r) + ": determinant " + std::to_string(det) +
-                ", must be +1 (a reflection is not a rotation)");
+    throw ArgumentError("invalid rotation " + format_matrix(r) + ": determinant " +
+                        std::to_string(det) + ", must be +1 (a reflection is not a rotation)");
 }
 
 Mat3 rotation_x(double deg) {
@@ -97,7 +98,7 @@ Mat3 rotation_for_axis(const std::string& axis) {
   else if (a == "x")
     r = {0, 0, 1, 1, 0, 0, 0, 1, 0};  // u = y, v = z, ray = +x
   else
-    throw Error("unknown axis '" + axis + "': expected x, y, z, -x, -y or -z");
+    throw ArgumentError("unknown axis '" + axis + "': expected x, y, z, -x, -y or -z");
   if (reverse)  // negate u and the ray: still a rotation
     for (int i = 0; i < 3; ++i) {
       r[3 * i + 0] = -r[3 * i + 0];
@@ -109,14 +110,16 @@ Mat3 rotation_for_axis(const std::string& axis) {
 Mat3 grid_rotation_from_world(const Mat3& direction, const Mat3& r_world) {
   Mat3 r = multiply(transpose(direction), r_world);
   if (determinant(r) < 0)
-    throw Error("the header's direction matrix is a reflection; flip a view axis to use world "
-                "coordinates");
+    throw ArgumentError(
+        "the header's direction matrix is a reflection; flip a view axis to use "
+        "world coordinates");
   validate_rotation(r, 1e-4);
   return r;
 }
 
 std::vector<Mat3> turntable(int n_views, double elevation_deg) {
-  if (n_views <= 0) throw Error("a turntable needs at least one view, got " + std::to_string(n_views));
+  if (n_views <= 0)
+    throw ArgumentError("a turntable needs at least one view, got " + std::to_string(n_views));
   std::vector<Mat3> out;
   out.reserve(static_cast<std::size_t>(n_views));
   for (int i = 0; i < n_views; ++i)
@@ -209,10 +212,21 @@ std::vector<Mat3> read_rotations(const std::string& path) {
   return parse_rotations(text, path);
 }
 
+void validate(const Detector& d) {
+  if (d.width < 0 || d.height < 0 || d.width > max_detector_side || d.height > max_detector_side)
+    throw ArgumentError("detector size " + std::to_string(d.width) + " x " +
+                        std::to_string(d.height) + ": pixels per side must be 1 to " +
+                        std::to_string(max_detector_side) + " (0: the default)");
+  if (!(d.du >= 0) || !(d.dv >= 0) || !std::isfinite(d.du) || !std::isfinite(d.dv)) {
+    std::ostringstream os;
+    os << "detector pixel size " << d.du << ", " << d.dv
+       << ": pixel sizes must be positive and finite (0: the default)";
+    throw ArgumentError(os.str());
+  }
+}
+
 Detector resolve_detector(const Detector& d, const Volume& v) {
-  if (d.width < 0 || d.height < 0) throw ArgumentError("detector size must be positive");
-  if (d.du < 0 || d.dv < 0 || !std::isfinite(d.du) || !std::isfinite(d.dv))
-    throw ArgumentError("detector pixel spacing must be positive and finite");
+  validate(d);
   for (double s : v.spacing)
     if (!(std::isfinite(s) && s > 0))
       throw ArgumentError("voxel spacing must be positive and finite to place a detector");
@@ -223,23 +237,20 @@ Detector resolve_detector(const Detector& d, const Volume& v) {
   else if (r.dv == 0) r.dv = r.du;
   // Sizes are derived in double and bounded before they become ints: a spacing of 1e300 or
   // a pixel of 1e-12 must give an error, not a wrapped or endless size.
-  constexpr double kMaxSide = 16384;
+  constexpr double kMaxSide = max_detector_side;
   Vec3 ext = physical_extent(v);
   double emax = std::max({ext[0], ext[1], ext[2]});
   auto side = [&](int given, double pixel, const char* axis) {
     if (given > 0) {
-      if (given > kMaxSide)
-        throw ArgumentError("detector of " + std::to_string(given) + " pixels along " + axis +
-                            " is too large (at most 16384 per side)");
-      return given;
+      return given;  // within max_detector_side: validate()
     }
     const double n = std::ceil(emax / pixel - 1e-9);
     if (!(n <= kMaxSide)) {
       std::ostringstream os;
       os.precision(4);
       os << "the default detector would be " << n << " pixels along " << axis
-         << " (the volume's largest extent " << emax << " over pixels of " << pixel
-         << "); at most 16384 per side: give --size or a larger --pixel";
+         << " (the volume's largest extent " << emax << " over pixels of " << pixel << "); at most "
+         << max_detector_side << " per side: give --size or a larger --pixel";
       throw ArgumentError(os.str());
     }
     return std::max(1, static_cast<int>(n));

@@ -13,20 +13,20 @@ void validate_volume(const Volume& v, const std::string& what) {
       std::ostringstream os;
       os << what << ": dimensions must be positive, got " << v.dims[0] << " x " << v.dims[1]
          << " x " << v.dims[2];
-      throw Error(os.str());
+      throw ArgumentError(os.str());
     }
     if (!(v.spacing[a] > 0.0) || !std::isfinite(v.spacing[a])) {
       std::ostringstream os;
       os << what << ": voxel spacing must be positive and finite, got " << v.spacing[0] << ", "
          << v.spacing[1] << ", " << v.spacing[2];
-      throw Error(os.str());
+      throw ArgumentError(os.str());
     }
   }
   if (v.data.size() != v.voxel_count()) {
     std::ostringstream os;
     os << what << ": holds " << v.data.size() << " voxels but its dimensions need "
        << v.voxel_count();
-    throw Error(os.str());
+    throw ArgumentError(os.str());
   }
   std::size_t bad = 0, first = 0;
   for (std::size_t i = 0; i < v.data.size(); ++i) {
@@ -39,9 +39,11 @@ void validate_volume(const Volume& v, const std::string& what) {
     std::ostringstream os;
     os << what << ": " << bad << " voxel(s) are NaN or infinite (first at index " << i % v.dims[0]
        << ", " << (i / v.dims[0]) % v.dims[1] << ", " << i / (v.dims[0] * v.dims[1]) << ")";
-    throw Error(os.str());
+    throw ArgumentError(os.str());
   }
 }
+
+void validate(const Volume& v) { validate_volume(v, "volume"); }
 
 Vec3 default_centre_index(const Dims3& dims) {
   return {static_cast<double>(dims[0] / 2), static_cast<double>(dims[1] / 2),

@@ -17,7 +17,9 @@ std::string cpu_info();  // FFTW version and threads
 std::unique_ptr<Renderer> make_fourier_cuda(const Volume& v, const RenderOptions& opt);
 std::unique_ptr<Renderer> make_raycast_cuda(const Volume& v, const RenderOptions& opt);
 MemoryPlan plan_memory_cuda(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt);
-bool cuda_device_present();
+bool cuda_device_present();  // a GPU the build can run on (cuda_unusable_reason() empty)
+const std::string& cuda_unusable_reason();  // "" or why the CUDA backend cannot run, one line
+const char* cuda_architectures();           // what the build has code for
 std::string cuda_info();  // device name, memory, driver and runtime versions
 #endif
 

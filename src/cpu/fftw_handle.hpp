@@ -1,6 +1,7 @@
 #pragma once
-// RAII owners for FFTW single-precision plans and buffers. FFTW's planner is not thread-safe,
-// so every plan is made under one lock.
+// RAII owners for FFTW single-precision plans and buffers. FFTW's planner is not thread-safe:
+// every call that touches it (making a plan, destroying one, fftwf_plan_with_nthreads) must be
+// serialised, so every plan is made and destroyed under one lock (tests/test_threads.cpp).
 #include <fftw3.h>
 
 #include <sys/mman.h>
@@ -24,7 +25,7 @@ using FftwBuffer = std::unique_ptr<T[], FftwFree>;
 template <class T>
 FftwBuffer<T> fftw_alloc(std::size_t count, const char* what) {
   T* p = static_cast<T*>(fftwf_malloc(count * sizeof(T)));
-  if (!p) throw Error(std::string("cannot allocate ") + what);
+  if (!p) throw MemoryError(std::string("cannot allocate ") + what);
   return FftwBuffer<T>(p);
 }
 
@@ -42,20 +43,24 @@ HugeBuffer<T> huge_alloc(std::size_t count, const char* what) {
   constexpr std::size_t kHuge = std::size_t{2} << 20;
   std::size_t bytes = (count * sizeof(T) + kHuge - 1) / kHuge * kHuge;
   void* p = nullptr;
-  if (posix_memalign(&p, kHuge, bytes) != 0 || !p) throw Error(std::string("cannot allocate ") + what);
+  if (posix_memalign(&p, kHuge, bytes) != 0 || !p)
+    throw MemoryError(std::string("cannot allocate ") + what);
   madvise(p, bytes, MADV_HUGEPAGE);  // advice only: fine if the kernel declines
   return HugeBuffer<T>(static_cast<T*>(p));
 }
 
+/// Lock held while planning and while destroying plans. Recursive: a plan destroyed while the
+/// planning thread holds it (a temporary dropped by an exception) must not deadlock.
+std::recursive_mutex& fftw_planner_mutex();
+
 struct FftwPlanFree {
   void operator()(fftwf_plan p) const {
-    if (p) fftwf_destroy_plan(p);
+    if (!p) return;
+    std::lock_guard lock(fftw_planner_mutex());  // destroying a plan is a planner call too
+    fftwf_destroy_plan(p);
   }
 };
 using FftwPlan = std::unique_ptr<std::remove_pointer_t<fftwf_plan>, FftwPlanFree>;
-
-/// Lock held while planning (and destroying plans).
-std::mutex& fftw_planner_mutex();
 /// Initialises FFTW's threads once; returns the thread count that plans will use.
 void fftw_set_threads(int n);
 

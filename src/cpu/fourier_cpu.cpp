@@ -19,8 +19,8 @@
 
 namespace fvr::detail {
 
-std::mutex& fftw_planner_mutex() {
-  static std::mutex m;
+std::recursive_mutex& fftw_planner_mutex() {
+  static std::recursive_mutex m;
   return m;
 }
 
@@ -260,7 +260,7 @@ class FourierCpu final : public Renderer {
       return r;
     };
     const auto ys = runs(1), zs = runs(2);
-    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    std::lock_guard lock(fftw_planner_mutex());
     fftw_set_threads(threads_);
     const unsigned flags = FFTW_ESTIMATE;  // MEASURE would overwrite the data and take seconds
     auto check = [](fftwf_plan p) {
@@ -300,7 +300,7 @@ class FourierCpu final : public Renderer {
     };
     single_ = make();
     for (int t = 0; t < threads_; ++t) per_thread_.push_back(make());
-    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    std::lock_guard lock(fftw_planner_mutex());
     fftw_set_threads(threads_);
     c2r_many_threads_.reset(fftwf_plan_dft_c2r_2d(plan_.mv, plan_.mu, single_.slice.get(),
                                                   single_.image.get(),

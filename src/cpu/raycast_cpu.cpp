@@ -17,12 +17,8 @@ class RaycastCpu final : public Renderer {
  public:
   RaycastCpu(const Volume& v, const RenderOptions& opt)
       : volume_(v), threads_(resolve_threads(opt.threads)) {
-    detector_ = resolve_detector(opt.detector, v);
-    if (!(opt.ray_step > 0) || !std::isfinite(opt.ray_step) || opt.ray_step > 4)
-      throw Error("ray step must be in (0, 4] voxels, got " + std::to_string(opt.ray_step));
+    detector_ = resolve_detector(opt.detector, v);  // `opt` has passed validate()
     centre_ = opt.centre ? *opt.centre : default_centre_index(v.dims);
-    for (double c : centre_)
-      if (!std::isfinite(c)) throw Error("rotation centre must be finite");
     step_ = opt.ray_step * std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
     std::ostringstream os;
     os << "raycast/cpu step " << opt.ray_step << " (" << v.dims[0] << "x" << v.dims[1] << "x"

@@ -22,12 +22,15 @@ struct CudaMemoryPlan {
   int batch_views = 0;           ///< views per batch chunk
   std::size_t batch = 0;         ///< one chunk's slices and images (two image chunks)
   std::size_t view_work = 0;     ///< cuFFT work area of the single and batched inverse FFTs
+  std::size_t half = 0;          ///< the fp16 copy of the spectrum (tuning.half_spectrum)
   int column_chunks = 1;         ///< forward passes over the columns split this many ways
   // The volume is freed once the padded volume is written, before the FFT needs its work area.
   std::size_t prepare_peak() const {
     return spectrum + tables + (volume > prepare_work ? volume : prepare_work);
   }
-  std::size_t render_peak() const { return spectrum + tables + view + batch + view_work; }
+  std::size_t render_peak() const {
+    return spectrum + half + tables + view + batch + view_work;
+  }
   std::size_t peak() const {
     return prepare_peak() > render_peak() ? prepare_peak() : render_peak();
   }
@@ -62,6 +65,11 @@ struct FourierCudaTuning {
   /// image at ~26 + 28 us against 129 us direct; the staged path itself awaits a GPU run
   /// (test_cuda HostCopyPathsAgree, the bench's "to pageable host memory" section).
   int host_bands = 0;
+  /// The wide filters' paired loads read an fp16 copy of the bricked spectrum (half the bytes
+  /// per tap, 1.5x the spectrum's memory), scaled so that no value can overflow (the bound
+  /// sum |padded volume| on every |F(k)|); an experiment for issue 10's slice cost, measured
+  /// in bench/GPU_NOTES.md (speed and error). Ignored where the spectrum stays linear.
+  bool half_spectrum = false;
 };
 
 /// The memory plan without allocating anything (cuFFT work sizes are asked of cuFFT where a

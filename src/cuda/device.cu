@@ -84,22 +84,65 @@ void throw_cufft_error(cufftResult r, const char* call, const char* file, int li
 }
 
 void throw_alloc_error(cudaError_t e, std::size_t bytes, const char* what) {
-  throw Error(std::string("cannot allocate ") + what + " (" + format_bytes(bytes) +
+  throw MemoryError(std::string("cannot allocate ") + what + " (" + format_bytes(bytes) +
               ") on the GPU: " + cudaGetErrorString(e));
 }
 
-bool cuda_device_present() {
-  static const bool present = [] {
-    int n = 0;
-    cudaError_t e = cudaGetDeviceCount(&n);
-    if (e != cudaSuccess) {
-      cudaGetLastError();
-      return false;
-    }
-    return n > 0;
-  }();
-  return present;
+#ifndef FVR_CUDA_ARCHS_TEXT
+#define FVR_CUDA_ARCHS_TEXT "(unknown)"
+#endif
+
+namespace {
+// A kernel of this build: whether the device can run it says whether the build has code for
+// the device (machine code of its architecture, or PTX the driver can compile for it).
+__global__ void probe_kernel() {}
+
+std::string version_text(int v) {
+  return std::to_string(v / 1000) + "." + std::to_string(v % 1000 / 10);
 }
+
+// "" where the CUDA backend can run on the current device, else why not, in one line.
+std::string find_unusable_reason() {
+  int n = 0;
+  const cudaError_t e = cudaGetDeviceCount(&n);
+  if (e != cudaSuccess) cudaGetLastError();
+  if (e == cudaErrorInsufficientDriver) {
+    int driver = 0;
+    cudaDriverGetVersion(&driver);  // 0: no driver at all
+    if (driver == 0)
+      return "the CUDA backend needs an NVIDIA GPU and its driver, and none is present";
+    return "the NVIDIA driver (CUDA " + version_text(driver) +
+           ") is older than this build's CUDA runtime (" + version_text(CUDART_VERSION) +
+           "): update the driver";
+  }
+  if (e == cudaErrorNoDevice || (e == cudaSuccess && n == 0))
+    return "the CUDA backend needs an NVIDIA GPU, and none is present";
+  if (e != cudaSuccess)
+    return std::string("CUDA cannot start: ") + cudaGetErrorString(e);
+  int dev = 0;
+  cudaGetDevice(&dev);
+  cudaFuncAttributes attr{};
+  const cudaError_t k = cudaFuncGetAttributes(&attr, probe_kernel);
+  if (k == cudaSuccess) return "";
+  cudaGetLastError();
+  cudaDeviceProp p{};
+  cudaGetDeviceProperties(&p, dev);
+  std::ostringstream os;
+  os << "this fvr build has no GPU code for the " << p.name << " (compute " << p.major << "."
+     << p.minor << "): it was built for CUDA architectures " << FVR_CUDA_ARCHS_TEXT
+     << "; rebuild with -DFVR_CUDA_ARCHITECTURES=native (" << cudaGetErrorString(k) << ")";
+  return os.str();
+}
+}  // namespace
+
+const std::string& cuda_unusable_reason() {
+  static const std::string reason = find_unusable_reason();
+  return reason;
+}
+
+bool cuda_device_present() { return cuda_unusable_reason().empty(); }
+
+const char* cuda_architectures() { return FVR_CUDA_ARCHS_TEXT; }
 
 CudaDeviceInfo cuda_device_info() {
   CudaDeviceInfo info;
@@ -126,7 +169,7 @@ CudaDeviceInfo cuda_device_info() {
 }
 
 std::string cuda_info() {
-  if (!cuda_device_present()) return "no CUDA device present";
+  if (!cuda_device_present()) return cuda_unusable_reason();
   try {
     CudaDeviceInfo d = cuda_device_info();
     std::ostringstream os;
@@ -134,7 +177,7 @@ std::string cuda_info() {
     os << d.name << " (compute " << d.cc_major << "." << d.cc_minor << ", " << d.sms << " SMs, "
        << format_bytes(d.total_bytes) << ", " << format_bytes(d.free_bytes) << " free), driver "
        << ver(d.driver_version) << ", runtime " << ver(d.runtime_version) << ", cuFFT "
-       << d.cufft_version;
+       << d.cufft_version << "; built for CUDA architectures " << cuda_architectures();
     return os.str();
   } catch (const Error& e) {
     return std::string("CUDA device present but not usable: ") + e.what();
@@ -170,7 +213,7 @@ void require_device_memory(std::size_t bytes, const std::string& what) {
   const std::size_t avail = available_device_memory();
   if (bytes > avail) {
     CudaDeviceInfo d = cuda_device_info();
-    throw Error(what + " needs " + format_bytes(bytes) + " of device memory but only " +
+    throw MemoryError(what + " needs " + format_bytes(bytes) + " of device memory but only " +
                 format_bytes(avail) + " is free on the " + d.name);
   }
 }
@@ -288,7 +331,7 @@ DeviceFloats::~DeviceFloats() {
 
 void DeviceFloats::copy_to_host(std::span<float> out) const {
   if (out.size() != count_)
-    throw Error("copy_to_host: " + std::to_string(out.size()) + " floats given, " +
+    throw ArgumentError("copy_to_host: " + std::to_string(out.size()) + " floats given, " +
                 std::to_string(count_) + " held");
   if (count_)
     FVR_CUDA_CHECK(cudaMemcpy(out.data(), ptr_, count_ * sizeof(float), cudaMemcpyDeviceToHost));

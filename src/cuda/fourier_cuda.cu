@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <sstream>
@@ -268,8 +270,9 @@ int default_batch_views(const Sizes& s) {
 }
 
 CudaMemoryPlan memory_for(const Sizes& s, int batch, std::size_t prepare_work,
-                          std::size_t view_work, int chunks) {
+                          std::size_t view_work, int chunks, bool half) {
   CudaMemoryPlan m;
+  if (half && s.bricked) m.half = s.spectrum_floats / 2 * 4;  // 4 bytes an element
   m.column_chunks = chunks;
   m.volume = static_cast<std::size_t>(s.nx) * s.ny * s.nz * sizeof(float);
   m.spectrum = s.spectrum_floats * sizeof(float);
@@ -317,7 +320,7 @@ CudaMemoryPlan plan_fourier_cuda_memory(const Dims3& dims, const Vec3& spacing,
       // itself checks the exact sizes before allocating).
     }
   }
-  return memory_for(s, batch, prepare_work, view_work, chunks);
+  return memory_for(s, batch, prepare_work, view_work, chunks, tuning.half_spectrum);
 }
 
 MemoryPlan plan_memory_cuda(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
@@ -378,6 +381,8 @@ struct FourierCuda::Impl {
 
   Stream stream, copy_stream;
   DeviceBuffer<float> spectrum;
+  DeviceBuffer<std::uint32_t> spectrum_half;  // tuning.half_spectrum: one __half2 an element
+  float half_inv_scale = 1.f;
   DeviceBuffer<unsigned char> work;
   DeviceBuffer<int> crop_cols, crop_rows;
   // One view.
@@ -423,6 +428,10 @@ struct FourierCuda::Impl {
     a.block_x = tuning.slice_block_x;
     a.per_tap_loads = tuning.per_tap_loads;
     if (!tuning.direct_weights) a.weights = weights;
+    if (spectrum_half.size() > 0) {
+      a.spec_half = spectrum_half.get();
+      a.half_inv_scale = half_inv_scale;
+    }
     return a;
   }
   CropArgs crop_args(const float* image, float* out) const {
@@ -440,6 +449,7 @@ struct FourierCuda::Impl {
   }
 
   void prepare(const Volume& v, PreparePlans& pp, std::size_t view_work);
+  void make_half_copy(const Volume& v);
   void make_view_resources();
   void build_graph(ViewGraph& vg, bool with_events);
   void render_one(ViewGraph& vg, const math::SliceGeometry& g, float* d_out);
@@ -464,13 +474,15 @@ FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const Fourie
   const int chunks = column_chunks(pp);
   // Fewer views per chunk where memory is short; the spectrum itself must fit.
   while (tuning.batch_views == 0 && batch > 1 &&
-         memory_for(s, batch, pp.work, view_work, chunks).peak() + kDeviceMargin > avail)
+         memory_for(s, batch, pp.work, view_work, chunks, tuning.half_spectrum).peak() +
+                 kDeviceMargin >
+             avail)
     batch /= 2;
   {
     CufftPlan probe;
     view_work = std::max(view_work, fft_plan(probe.get(), view_shape(s, batch), false));
   }
-  m.mem = memory_for(s, batch, pp.work, view_work, chunks);
+  m.mem = memory_for(s, batch, pp.work, view_work, chunks, tuning.half_spectrum);
   m.batch = batch;
   {
     std::ostringstream what;
@@ -591,6 +603,31 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
   prepare_report = os.str();
   if (work.bytes() > std::max(view_work, kMinWork))
     work.allocate(std::max(view_work, kMinWork), "the cuFFT work area");
+  if (mem.half > 0) make_half_copy(v);
+}
+
+// |F(k)| <= sum |padded volume| for every k: scaled by 2^15 / that bound, no fp16 value can
+// overflow (65504), and the scale is a power of two, so scaling back is exact.
+void FourierCuda::Impl::make_half_copy(const Volume& v) {
+  double bound = 0;
+  const auto& w = s.plan.weights;
+  for (int k = 0; k < s.nz; ++k)
+    for (int j = 0; j < s.ny; ++j) {
+      const float* row = v.data.data() + (static_cast<std::size_t>(k) * s.ny + j) * s.nx;
+      double sum = 0;
+      for (int i = 0; i < s.nx; ++i)
+        sum += std::fabs(static_cast<double>(row[i]) * w[0][static_cast<std::size_t>(i)]);
+      bound += sum * std::fabs(static_cast<double>(w[1][static_cast<std::size_t>(j)]) *
+                               w[2][static_cast<std::size_t>(k)]);
+    }
+  const int e = bound > 0 ? static_cast<int>(std::floor(std::log2(32768.0 / bound))) : 0;
+  const float scale = std::ldexp(1.0f, std::clamp(e, -120, 120));
+  half_inv_scale = 1.0f / scale;
+  const std::size_t elems = s.spectrum_floats / 2;
+  spectrum_half.allocate(elems, "the fp16 spectrum");
+  launch_to_half(reinterpret_cast<const math::cf32*>(spectrum.get()), spectrum_half.get(), elems,
+                 scale, stream.get());
+  stream.synchronize();
 }
 
 void FourierCuda::Impl::make_view_resources() {
@@ -848,7 +885,7 @@ void FourierCuda::render_batch(std::span<const Mat3> views, std::span<float> out
 void FourierCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
   if (views.empty()) return;
-  if (!is_device_pointer(d_out)) throw Error("render_device needs a pointer to device memory");
+  if (!is_device_pointer(d_out)) throw ArgumentError("render_device needs a pointer to device memory");
   std::vector<math::SliceGeometry> g;
   g.reserve(views.size());
   for (const Mat3& r : views) g.push_back(make_slice_geometry(m.s.plan, r));

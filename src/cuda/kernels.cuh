@@ -48,6 +48,11 @@ struct SliceArgs {
   FilterParams filter{};
   math::KernelPolynomials weights{};  // the tap polynomials; weights.taps == 0: kernel_weight()
   int hu = 0, mv = 0;  // mu / 2 + 1 columns, mv rows
+  // The fp16 copy of the (bricked) spectrum, values times 1 / half_inv_scale, that the paired
+  // kernels read instead of `spec` where set (FourierCudaTuning::half_spectrum); the taps near
+  // the period's edges and across kx = 0 still read `spec`.
+  const void* spec_half = nullptr;
+  float half_inv_scale = 1.f;
   math::cf32* out = nullptr;
   std::size_t out_stride = 0;
   int block_x = 16;  // launch shape: block_x x (256 / block_x) threads (not a kernel argument)
@@ -71,8 +76,14 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
                   const math::SliceGeometry* geoms, int views, cudaStream_t s);
 void launch_crop(const CropArgs& a, int views, cudaStream_t s);
 
+/// The fp16 copy of `elems` (even) spectrum elements, each times `scale` (SliceArgs::spec_half).
+void launch_to_half(const math::cf32* spec, void* half, std::size_t elems, float scale,
+                    cudaStream_t s);
+
 /// The kernels' entry points.
-const void* slice_kernel_function(const FilterParams& f, bool bricked, bool per_tap_loads);
+const void* slice_kernel_function(const FilterParams& f, bool bricked, bool per_tap_loads,
+                                  bool half);
+const void* slice_kernel_function(const SliceArgs& a);
 const void* crop_kernel_function();
 
 /// Single-view slice / crop kernel nodes of a graph, after `dep` (none if null); and new

@@ -75,10 +75,10 @@ RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt)
   m.spacing = v.spacing;
   m.det = resolve_detector(opt.detector, v);
   if (!(opt.ray_step > 0) || !std::isfinite(opt.ray_step) || opt.ray_step > 4)
-    throw Error("ray step must be in (0, 4] voxels, got " + std::to_string(opt.ray_step));
+    throw ArgumentError("ray step must be in (0, 4] voxels, got " + std::to_string(opt.ray_step));
   m.centre = opt.centre ? *opt.centre : default_centre_index(v.dims);
   for (double c : m.centre)
-    if (!std::isfinite(c)) throw Error("rotation centre must be finite");
+    if (!std::isfinite(c)) throw ArgumentError("rotation centre must be finite");
   m.step = opt.ray_step * std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
 
   cudaDeviceProp p{};
@@ -87,7 +87,7 @@ RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt)
   FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, dev));
   if (v.dims[0] > p.maxTexture3D[0] || v.dims[1] > p.maxTexture3D[1] ||
       v.dims[2] > p.maxTexture3D[2])
-    throw Error("the CUDA ray sum holds the volume in a 3D texture, at most " +
+    throw ArgumentError("the CUDA ray sum holds the volume in a 3D texture, at most " +
                 std::to_string(p.maxTexture3D[0]) + " x " + std::to_string(p.maxTexture3D[1]) +
                 " x " + std::to_string(p.maxTexture3D[2]) + " voxels on this GPU");
   m.mem.volume_bytes = v.data.size() * sizeof(float);
@@ -142,7 +142,7 @@ void RaycastCuda::render(const Mat3& r, std::span<float> out) {
 void RaycastCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
   if (views.empty()) return;
-  if (!is_device_pointer(d_out)) throw Error("render_device needs a pointer to device memory");
+  if (!is_device_pointer(d_out)) throw ArgumentError("render_device needs a pointer to device memory");
   const auto t0 = Clock::now();
   const std::size_t n = static_cast<std::size_t>(m.det.width) * m.det.height;
   for (std::size_t i = 0; i < views.size(); ++i) m.run(views[i], d_out + i * n);

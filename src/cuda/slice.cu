@@ -7,6 +7,8 @@
 // pairs (interpolate_paired): the bricks keep x pairs (even, odd) side by side, so a row of
 // T taps is ceil((T + 1) / 2) loads instead of T. Measured (H200, bench/GPU_NOTES.md run 7):
 // kb:5's slice at 512^3 78.5 -> 67.4 us, the polynomials 92.7 -> 67.4 us.
+#include <cuda_fp16.h>
+
 #include <algorithm>
 
 #include "cuda/cuda_check.cuh"
@@ -25,8 +27,13 @@ constexpr int kCropBlockX = 32, kCropBlockY = 8;
 // to even, with weight 0 on the element before lo and after lo + T - 1. Same weights, same rows,
 // same skip of zero row weights as the reference; the sums run in memory order, so results
 // agree with it to float rounding (test_cuda: PairedLoadsEqualPerTapLoads).
-template <int kTaps>
+//
+// kHalf: the pairs come from the fp16 copy of the spectrum (same element order, 4 bytes an
+// element, values times `half_scale`; SliceArgs::spec_half) and the sum is scaled back.
+template <int kTaps, bool kHalf>
 __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
+                                                         const __half2* spec_half,
+                                                         float half_inv_scale,
                                                          const math::SpectrumLayout& L,
                                                          const FilterParams& f, float gx,
                                                          float gy, float gz,
@@ -77,14 +84,23 @@ __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
       const float wyz = wy[ty] * wz[tz];
       if (wyz == 0.f) continue;
       const int my = sb * (y0 + ty) + hy, mz = sb * (z0 + tz) + hz;
-      const float4* row = reinterpret_cast<const float4*>(
-          spec + math::stored_offset<true>(L, 0, my, mz));  // pair k at row[4 k]
+      const std::int64_t row0 = math::stored_offset<true>(L, 0, my, mz);  // pair k at 8 k
+      const float4* row = reinterpret_cast<const float4*>(spec + row0);
+      const uint2* row_half = reinterpret_cast<const uint2*>(spec_half + row0);
       float rr = 0.f, ii = 0.f;
 #pragma unroll
       for (int k = 0; k < kPairs; ++k) {
         const int pk =
             (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
-        const float4 v = __ldg(row + 4 * pk);
+        float4 v;
+        if constexpr (kHalf) {
+          const uint2 h = __ldg(row_half + 4 * pk);
+          const float2 e0 = __half22float2(*reinterpret_cast<const __half2*>(&h.x));
+          const float2 e1 = __half22float2(*reinterpret_cast<const __half2*>(&h.y));
+          v = make_float4(e0.x, e0.y, e1.x, e1.y);
+        } else {
+          v = __ldg(row + 4 * pk);
+        }
         rr = fmaf(w2[2 * k], v.x, rr);
         ii = fmaf(w2[2 * k], v.y, ii);
         rr = fmaf(w2[2 * k + 1], v.z, rr);
@@ -94,14 +110,14 @@ __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
       im += wyz * (direct ? ii : -ii);
     }
   }
+  if constexpr (kHalf) return {re * half_inv_scale, im * half_inv_scale};
   return {re, im};
 }
 
 // math::slice_sample_n with interpolate_paired as the lookup (the same band edge, phase and
 // scale, written once there: see slice_sample_finish).
-template <int kTaps>
-__device__ __forceinline__ math::cf32 slice_sample_paired(const math::cf32* spec,
-                                                          const math::SpectrumLayout& L,
+template <int kTaps, bool kHalf>
+__device__ __forceinline__ math::cf32 slice_sample_paired(const SliceArgs& a,
                                                           const FilterParams& f,
                                                           const math::SliceGeometry& G, int p,
                                                           int q_centred,
@@ -109,14 +125,16 @@ __device__ __forceinline__ math::cf32 slice_sample_paired(const math::cf32* spec
   float g[3];
   const float edge = math::slice_sample_position(G, p, q_centred, g);
   if (edge == 0.f) return {0.f, 0.f};
-  const math::cf32 v = interpolate_paired<kTaps>(spec, L, f, g[0], g[1], g[2], K);
+  const math::cf32 v = interpolate_paired<kTaps, kHalf>(
+      a.spec, static_cast<const __half2*>(a.spec_half), a.half_inv_scale, a.layout, f, g[0],
+      g[1], g[2], K);
   return math::slice_sample_finish(G, p, q_centred, edge, v);
 }
 
 // One thread per slice sample; blockIdx.z is the view. 2D blocks keep a warp's samples close
 // together in the spectrum, so neighbouring threads share cache lines. The parameter list is
 // relied on by launch_slice() and update_slice_node().
-template <FilterKind kKind, int kTaps, bool kBricked, bool kPaired = false>
+template <FilterKind kKind, int kTaps, bool kBricked, bool kPaired = false, bool kHalf = false>
 __global__ void __launch_bounds__(kSliceThreads)
     slice_kernel(const __grid_constant__ SliceArgs a, const math::SliceGeometry g,
                  const math::SliceGeometry* geoms) {
@@ -133,7 +151,7 @@ __global__ void __launch_bounds__(kSliceThreads)
   const math::KernelPolynomials* K = a.weights.taps > 0 ? &a.weights : nullptr;
   math::cf32 v;
   if constexpr (kPaired)
-    v = slice_sample_paired<kTaps>(a.spec, a.layout, f, G, p, qc, K);
+    v = slice_sample_paired<kTaps, kHalf>(a, f, G, p, qc, K);
   else
     v = math::slice_sample_n<kTaps, kBricked>(a.spec, a.layout, f, G, p, qc, K);
   a.out[static_cast<std::size_t>(view) * a.out_stride + static_cast<std::size_t>(q) * a.hu + p] = v;
@@ -149,10 +167,13 @@ __global__ void crop_kernel(CropArgs a) {
       img[static_cast<std::size_t>(__ldg(a.rows + y)) * a.mu + __ldg(a.cols + x)];
 }
 
-// Paired loads for fixed tap counts of 3 or more in the bricked order, unless `per_tap`.
+// Paired loads for fixed tap counts of 3 or more in the bricked order, unless `per_tap`; from
+// the fp16 copy where `half`.
 template <FilterKind kKind, int kTaps>
-const void* fn(bool bricked, bool per_tap) {
+const void* fn(bool bricked, bool per_tap, bool half) {
   if constexpr (kTaps >= 3) {
+    if (bricked && !per_tap && half)
+      return reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, true, true, true>);
     if (bricked && !per_tap)
       return reinterpret_cast<const void*>(&slice_kernel<kKind, kTaps, true, true>);
   }
@@ -178,6 +199,18 @@ __global__ void brick_kernel(math::cf32* spec, int row_elems) {
   }
 }
 
+// The fp16 copy: element i of `half` = element i of `spec` times `scale`, rounded to nearest.
+__global__ void to_half_kernel(const float4* spec, uint2* half, std::size_t pairs, float scale) {
+  for (std::size_t i = blockIdx.x * static_cast<std::size_t>(blockDim.x) + threadIdx.x; i < pairs;
+       i += static_cast<std::size_t>(gridDim.x) * blockDim.x) {
+    const float4 v = spec[i];
+    const __half2 a = __floats2half2_rn(v.x * scale, v.y * scale);
+    const __half2 b = __floats2half2_rn(v.z * scale, v.w * scale);
+    half[i] = make_uint2(*reinterpret_cast<const unsigned*>(&a),
+                         *reinterpret_cast<const unsigned*>(&b));
+  }
+}
+
 dim3 slice_block(const SliceArgs& a) {
   const int bx = std::clamp(a.block_x, 1, kSliceThreads);
   return dim3(static_cast<unsigned>(bx), static_cast<unsigned>(kSliceThreads / bx));
@@ -199,26 +232,30 @@ dim3 crop_grid(const CropArgs& a, int views) {
 
 // Fixed tap counts for the default widths and the common Kaiser-Bessel / sinc widths; other
 // widths use the run-time tap count (weights in local memory: correct, slower).
-const void* slice_kernel_function(const FilterParams& f, bool b, bool pt) {
+const void* slice_kernel_function(const FilterParams& f, bool b, bool pt, bool h) {
   switch (f.kind) {
     case FilterKind::nearest:
-      return fn<FilterKind::nearest, 1>(b, pt);
+      return fn<FilterKind::nearest, 1>(b, pt, h);
     case FilterKind::trilinear:
-      return fn<FilterKind::trilinear, 2>(b, pt);
+      return fn<FilterKind::trilinear, 2>(b, pt, h);
     case FilterKind::cubic:
-      return fn<FilterKind::cubic, 4>(b, pt);
+      return fn<FilterKind::cubic, 4>(b, pt, h);
     case FilterKind::hamming_sinc:
-      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>(b, pt);
-      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>(b, pt);
-      return fn<FilterKind::hamming_sinc, 0>(b, pt);
+      if (f.taps == 5) return fn<FilterKind::hamming_sinc, 5>(b, pt, h);
+      if (f.taps == 7) return fn<FilterKind::hamming_sinc, 7>(b, pt, h);
+      return fn<FilterKind::hamming_sinc, 0>(b, pt, h);
     case FilterKind::kaiser_bessel:
-      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b, pt);
-      if (f.taps == 5) return fn<FilterKind::kaiser_bessel, 5>(b, pt);  // the default filter
-      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b, pt);
-      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b, pt);
-      return fn<FilterKind::kaiser_bessel, 0>(b, pt);
+      if (f.taps == 4) return fn<FilterKind::kaiser_bessel, 4>(b, pt, h);
+      if (f.taps == 5) return fn<FilterKind::kaiser_bessel, 5>(b, pt, h);  // the default filter
+      if (f.taps == 6) return fn<FilterKind::kaiser_bessel, 6>(b, pt, h);
+      if (f.taps == 8) return fn<FilterKind::kaiser_bessel, 8>(b, pt, h);
+      return fn<FilterKind::kaiser_bessel, 0>(b, pt, h);
   }
-  return fn<FilterKind::kaiser_bessel, 0>(b, pt);
+  return fn<FilterKind::kaiser_bessel, 0>(b, pt, h);
+}
+
+const void* slice_kernel_function(const SliceArgs& a) {
+  return slice_kernel_function(a.filter, a.bricked, a.per_tap_loads, a.spec_half != nullptr);
 }
 
 void launch_brick(math::cf32* spec, std::size_t groups, int row_elems, cudaStream_t s) {
@@ -230,6 +267,15 @@ void launch_brick(math::cf32* spec, std::size_t groups, int row_elems, cudaStrea
   FVR_CUDA_CHECK_LAUNCH("brick_kernel");
 }
 
+void launch_to_half(const math::cf32* spec, void* half, std::size_t elems, float scale,
+                    cudaStream_t s) {
+  const std::size_t pairs = elems / 2;
+  const unsigned blocks = static_cast<unsigned>(std::min<std::size_t>((pairs + 255) / 256, 65536));
+  to_half_kernel<<<blocks, 256, 0, s>>>(reinterpret_cast<const float4*>(spec),
+                                        static_cast<uint2*>(half), pairs, scale);
+  FVR_CUDA_CHECK_LAUNCH("to_half_kernel");
+}
+
 const void* crop_kernel_function() { return reinterpret_cast<const void*>(&crop_kernel); }
 
 void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
@@ -238,8 +284,8 @@ void launch_slice(const SliceArgs& a, const math::SliceGeometry& g,
   math::SliceGeometry geom = g;
   const math::SliceGeometry* ptr = geoms;
   void* params[] = {&args, &geom, &ptr};
-  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads),
-                                  slice_grid(a, views), slice_block(a), params, 0, s));
+  FVR_CUDA_CHECK(cudaLaunchKernel(slice_kernel_function(a), slice_grid(a, views), slice_block(a),
+                                  params, 0, s));
   FVR_CUDA_CHECK_LAUNCH("slice_kernel");
 }
 
@@ -260,7 +306,7 @@ void with_slice_params(const SliceArgs& a, const math::SliceGeometry& g, Use&& u
   const math::SliceGeometry* ptr = nullptr;
   void* params[] = {&args, &geom, &ptr};
   cudaKernelNodeParams p{};
-  p.func = const_cast<void*>(slice_kernel_function(a.filter, a.bricked, a.per_tap_loads));
+  p.func = const_cast<void*>(slice_kernel_function(a));
   p.gridDim = slice_grid(a, 1);
   p.blockDim = slice_block(a);
   p.sharedMemBytes = 0;

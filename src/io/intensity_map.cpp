@@ -109,15 +109,15 @@ IntensityMap parse_intensity_map(const std::string& text) {
 
 IntensityTransform resolve_intensity_map(const std::vector<float>& pixels, const IntensityMap& m) {
   if (m.transmission && !std::isfinite(m.mu))
-    throw Error("intensity map: transmission mu must be finite");
+    throw ArgumentError("intensity map: transmission mu must be finite");
   if (m.mode == MapMode::scale && !std::isfinite(m.scale))
-    throw Error("intensity map: scale must be finite");
+    throw ArgumentError("intensity map: scale must be finite");
   if (m.mode == MapMode::window &&
       !(std::isfinite(m.window) && m.window > 0 && std::isfinite(m.level)))
-    throw Error("intensity map: window must be positive and finite, level finite");
+    throw ArgumentError("intensity map: window must be positive and finite, level finite");
   if (m.mode == MapMode::percentile && !(m.p_low >= 0 && m.p_high <= 100 && m.p_low < m.p_high))
-    throw Error("intensity map: percentiles must satisfy 0 <= low < high <= 100 (got " +
-                std::to_string(m.p_low) + ", " + std::to_string(m.p_high) + ")");
+    throw ArgumentError("intensity map: percentiles must satisfy 0 <= low < high <= 100 (got " +
+                        std::to_string(m.p_low) + ", " + std::to_string(m.p_high) + ")");
 
   // y = clamp(a * t + b) for every mode; `constant` marks a percentile range of zero width.
   IntensityTransform t;

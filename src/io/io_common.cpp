@@ -25,6 +25,7 @@
 #include "fvr/error.hpp"
 #include "fvr/image.hpp"
 #include "fvr/io.hpp"
+#include "fvr_config.hpp"
 #include "io/header_check.hpp"
 #include "io/isolation.hpp"
 
@@ -137,18 +138,36 @@ bool needs_swap(bool file_big_endian) {
 std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
                                 const std::string& what) {
   if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0)
-    throw Error(what + ": dimensions " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
-                " x " + std::to_string(dims[2]) + " are not all positive");
+    throw FormatError(what + ": dimensions " + std::to_string(dims[0]) + " x " +
+                      std::to_string(dims[1]) + " x " + std::to_string(dims[2]) +
+                      " are not all positive");
   // Keep every byte count derived from the voxel count (float32 copy, file type) in range.
   const std::size_t per = std::max<std::size_t>(bytes_per_voxel, sizeof(float));
   const std::size_t limit = std::numeric_limits<std::size_t>::max() / per;
   std::size_t n = 1;
   for (std::int64_t d : dims) {
     if (static_cast<std::uint64_t>(d) > limit / n)
-      throw Error(what + ": dimensions " + dims_string(dims) + " are too large");
+      throw FormatError(what + ": dimensions " + dims_string(dims) + " are too large");
     n *= static_cast<std::size_t>(d);
   }
   return n;
+}
+
+std::size_t checked_argument_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
+                                         const std::string& what) {
+  try {
+    return checked_voxel_count(dims, bytes_per_voxel, what);
+  } catch (const FormatError& e) {
+    throw ArgumentError(e.what());
+  }
+}
+
+void validate_file_volume(const Volume& v, const std::string& path) {
+  try {
+    validate_volume(v, path);
+  } catch (const ArgumentError& e) {
+    throw FormatError(e.what());
+  }
 }
 
 std::string dims_string(const Dims3& d) {
@@ -507,6 +526,16 @@ void check_writable(const std::string& path) {
     throw FileError(path + ": folder " + dir.string() + " is not writable");
 }
 
+namespace detail {
+
+std::string left_out_message(const std::string& path, const std::string& what, const char* library,
+                             const char* option) {
+  return path + ": " + what + " needs " + library +
+         ", which this build of fvr was configured without (" + option + ")";
+}
+
+}  // namespace detail
+
 namespace {
 
 bool is_itk_extension(const std::string& ext) {
@@ -542,12 +571,20 @@ Volume read_volume(const std::string& path, VolumeFileInfo* info, const ReadOpti
     throw FileError(path +
                     ": is not a regular file (a FIFO, device or socket); fvr reads volume files "
                     "and DICOM folders");
-  if (!(options.timeout_s >= 0) || !std::isfinite(options.timeout_s))
-    throw ArgumentError("read timeout must be a positive number of seconds");
+  if (!(options.timeout_s >= 0 && options.timeout_s <= max_read_timeout_s))
+    throw ArgumentError("read timeout must be 0 (automatic) to " +
+                        std::to_string(static_cast<long long>(max_read_timeout_s)) + " seconds");
 
   VolumeFileInfo local;
   Volume v;
   const std::string ext = folder ? "" : file_extension(path);
+  if (!FVR_HAVE_PUGIXML && ext == ".vti")
+    throw FormatError(
+        detail::left_out_message(path, "reading VTK XML (.vti)", "pugixml", "FVR_WITH_PUGIXML"));
+  if (!FVR_HAVE_ITK && (folder || is_itk_extension(ext)))
+    throw FormatError(detail::left_out_message(
+        path, "reading " + (folder ? std::string("a DICOM series") : format_of(ext)), "ITK",
+        "FVR_WITH_ITK"));
   if (ext == ".vti") {
     // fvr's own reader (fuzzed), in this process.
     v = detail::read_vti(path, &local);
@@ -576,7 +613,7 @@ Volume read_volume(const std::string& path, VolumeFileInfo* info, const ReadOpti
                       "' (known: .nrrd .nhdr .mha .mhd .nii .nii.gz .vti .vtk .tif .tiff .dcm, "
                       "a DICOM folder, or raw with an explicit layout)");
   }
-  validate_volume(v, path);
+  detail::validate_file_volume(v, path);
   detail::protect_inputs(local.files);
   if (info) *info = local;
   return v;
@@ -618,35 +655,41 @@ void staged_write(const std::string& path, Write&& write) {
 void check_spacing(const std::string& path, const Vec3& s) {
   for (double x : s)
     if (!(std::isfinite(x) && x > 0))
-      throw Error(path + ": spacing " + std::to_string(s[0]) + ", " + std::to_string(s[1]) + ", " +
-                  std::to_string(s[2]) + " is not positive and finite");
+      throw ArgumentError(path + ": spacing " + std::to_string(s[0]) + ", " + std::to_string(s[1]) +
+                          ", " + std::to_string(s[2]) + " is not positive and finite");
 }
 
 void check_image_format(const std::string& path) {
   check_writable(path);
   const std::string ext = file_extension(path);
   if (ext == ".png")
-    throw Error(path +
-                ": PNG holds display values only; map the image to [0, 1] and use "
-                "write_png, or choose .nrrd .mha .tif for float32 data");
+    throw ArgumentError(path +
+                        ": PNG holds display values only; map the image to [0, 1] and use "
+                        "write_png, or choose .nrrd .mha .tif for float32 data");
+  if (!FVR_HAVE_ITK && is_itk_extension(ext) && ext != ".vtk" && ext != ".dcm")
+    throw ArgumentError(
+        detail::left_out_message(path, "writing float32 images", "ITK", "FVR_WITH_ITK"));
   if (!detail::itk_can_write(ext))
-    throw Error(path + ": cannot write images as '" + ext +
-                "' (use .nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff)");
+    throw ArgumentError(path + ": cannot write images as '" + ext +
+                        "' (use .nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff)");
 }
 
 }  // namespace
 
 void write_volume(const Volume& v, const std::string& path) {
   check_writable(path);
-  const std::size_t n = detail::checked_voxel_count(v.dims, sizeof(float), path);
+  const std::size_t n = detail::checked_argument_voxel_count(v.dims, sizeof(float), path);
   if (v.data.size() != n)
-    throw Error(path + ": cannot write a volume of " + detail::dims_string(v.dims) + " with " +
-                std::to_string(v.data.size()) + " values");
+    throw ArgumentError(path + ": cannot write a volume of " + detail::dims_string(v.dims) +
+                        " with " + std::to_string(v.data.size()) + " values");
   check_spacing(path, v.spacing);
   const std::string ext = file_extension(path);
+  if (!FVR_HAVE_ITK && is_itk_extension(ext) && ext != ".vtk" && ext != ".dcm")
+    throw ArgumentError(
+        detail::left_out_message(path, "writing volumes as '" + ext + "'", "ITK", "FVR_WITH_ITK"));
   if (ext != ".raw" && !detail::itk_can_write(ext))
-    throw Error(path + ": cannot write volumes as '" + ext +
-                "' (use .nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff or .raw)");
+    throw ArgumentError(path + ": cannot write volumes as '" + ext +
+                        "' (use .nrrd .nhdr .mha .mhd .nii .nii.gz .tif .tiff or .raw)");
   staged_write(path, [&](const std::string& staged) {
     if (ext == ".raw")
       detail::write_raw_float(v, staged);
@@ -658,11 +701,11 @@ void write_volume(const Volume& v, const std::string& path) {
 void write_image(const Image& img, const std::string& path) {
   check_image_format(path);
   const Dims3 size{img.width, img.height, 1};
-  const std::size_t n = detail::checked_voxel_count(size, sizeof(float), path);
+  const std::size_t n = detail::checked_argument_voxel_count(size, sizeof(float), path);
   if (img.pixels.size() != n)
-    throw Error(path + ": image of " + std::to_string(img.width) + "x" +
-                std::to_string(img.height) + " has " + std::to_string(img.pixels.size()) +
-                " pixels");
+    throw ArgumentError(path + ": image of " + std::to_string(img.width) + "x" +
+                        std::to_string(img.height) + " has " + std::to_string(img.pixels.size()) +
+                        " pixels");
   check_spacing(path, {img.du, img.dv, 1.0});
   // Origin at pixel 0 so that pixel (a, b) sits at ((a - floor(W/2)) du, (b - floor(H/2)) dv).
   const Vec3 origin{-static_cast<double>(img.width / 2) * img.du,
@@ -676,10 +719,10 @@ void write_image(const Image& img, const std::string& path) {
 void write_stack(const ImageStack& stack, const std::string& path) {
   check_image_format(path);
   const Dims3 size{stack.width, stack.height, stack.count};
-  const std::size_t n = detail::checked_voxel_count(size, sizeof(float), path);
+  const std::size_t n = detail::checked_argument_voxel_count(size, sizeof(float), path);
   if (stack.pixels.size() != n)
-    throw Error(path + ": stack of " + detail::dims_string(size) + " has " +
-                std::to_string(stack.pixels.size()) + " pixels");
+    throw ArgumentError(path + ": stack of " + detail::dims_string(size) + " has " +
+                        std::to_string(stack.pixels.size()) + " pixels");
   check_spacing(path, {stack.du, stack.dv, 1.0});
   const Vec3 origin{-static_cast<double>(stack.width / 2) * stack.du,
                     -static_cast<double>(stack.height / 2) * stack.dv, 0.0};
@@ -691,13 +734,13 @@ void write_stack(const ImageStack& stack, const std::string& path) {
 
 Image ImageStack::slice(int i) const {
   if (i < 0 || i >= count)
-    throw Error("image stack: slice " + std::to_string(i) + " is out of range [0, " +
-                std::to_string(count) + ")");
+    throw ArgumentError("image stack: slice " + std::to_string(i) + " is out of range [0, " +
+                        std::to_string(count) + ")");
   const std::size_t per = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   if (pixels.size() < per * static_cast<std::size_t>(count))
-    throw Error("image stack: " + std::to_string(pixels.size()) + " pixels for " +
-                std::to_string(count) + " images of " + std::to_string(width) + "x" +
-                std::to_string(height));
+    throw ArgumentError("image stack: " + std::to_string(pixels.size()) + " pixels for " +
+                        std::to_string(count) + " images of " + std::to_string(width) + "x" +
+                        std::to_string(height));
   Image img;
   img.width = width;
   img.height = height;

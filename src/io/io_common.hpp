@@ -41,10 +41,18 @@ void convert_to_float(const unsigned char* src, std::size_t n, ScalarType t, boo
 /// True when the file's byte order differs from this machine's.
 bool needs_swap(bool file_big_endian);
 
-/// nx * ny * nz, throwing (naming `what`) unless every dim is positive and the byte count of
-/// the volume in float32 and in `bytes_per_voxel` fits in size_t.
+/// nx * ny * nz, throwing FormatError (naming `what`: the dims come from a file's header)
+/// unless every dim is positive and the byte count of the volume in float32 and in
+/// `bytes_per_voxel` fits in size_t. Writers, whose dims are the caller's, take
+/// checked_argument_voxel_count (the same checks as ArgumentError).
 std::size_t checked_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
                                 const std::string& what);
+std::size_t checked_argument_voxel_count(const Dims3& dims, std::size_t bytes_per_voxel,
+                                         const std::string& what);
+
+/// validate_volume() of a volume read from `path`: its ArgumentError is about the file's
+/// content there, so a FormatError.
+void validate_file_volume(const Volume& v, const std::string& path);
 
 /// Refuses (FormatError naming `path`) geometry outside the documented bounds: spacing finite
 /// in [1e-9, 1e9], origin finite within 1e12, direction finite and orthonormal within 1e-3.
@@ -108,5 +116,11 @@ bool itk_can_write(const std::string& ext);
 
 /// Writes the voxels only, float32 little-endian, to an already staged path.
 void write_raw_float(const Volume& v, const std::string& path);
+
+/// The one line for a format this build of fvr leaves out (its library was not found or its
+/// FVR_WITH_<NAME> was OFF): "PATH: WHAT needs LIBRARY, which this build of fvr was configured
+/// without (OPTION)". without_deps.cpp stands in for the readers and writers left out.
+std::string left_out_message(const std::string& path, const std::string& what, const char* library,
+                             const char* option);
 
 }  // namespace fvr::detail

@@ -631,7 +631,7 @@ void write_itk(const std::string& path, int ndim, const Dims3& size, const Vec3&
   else if (ext == ".tif" || ext == ".tiff")
     io = itk::TIFFImageIO::New();
   else
-    throw Error("no ITK writer for '" + ext + "'");
+    throw ArgumentError("no ITK writer for '" + ext + "'");
   // No fork for a reader while ITK's writer runs (its global state would be copied mid-update).
   std::lock_guard<std::mutex> lock(itk_mutex());
   try {
@@ -645,7 +645,7 @@ void write_itk(const std::string& path, int ndim, const Dims3& size, const Vec3&
     const std::string name = fs::path(path).filename().string();
     for (auto at = reason.find(path); at != std::string::npos; at = reason.find(path))
       reason.replace(at, path.size(), name);
-    throw Error("ITK could not write it: " + reason);
+    throw FileError("ITK could not write it: " + reason);
   }
 }
 

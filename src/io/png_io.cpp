@@ -56,17 +56,17 @@ void write_png_file(const std::vector<unsigned char>& pixels, int width, int hei
         const_cast<png_bytep>(pixels.data() + row_bytes * static_cast<std::size_t>(b));
 
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> fp(std::fopen(path.c_str(), "wb"), &std::fclose);
-  if (!fp) throw Error(std::string("cannot create the file: ") + std::strerror(errno));
+  if (!fp) throw FileError(std::string("cannot create the file: ") + std::strerror(errno));
   PngError err;
   PngWriter w;
   w.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, on_png_error, on_png_warning);
-  if (!w.png) throw Error("libpng could not start");
+  if (!w.png) throw MemoryError("libpng could not start");
   w.info = png_create_info_struct(w.png);
-  if (!w.info) throw Error("libpng could not start");
+  if (!w.info) throw MemoryError("libpng could not start");
   const int color_type = channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY;
   if (!encode(w, fp.get(), width, height, bits, color_type, rows.data()))
-    throw Error(std::string("libpng: ") + err.message);
-  if (std::fclose(fp.release()) != 0) throw Error("write failed (disk full?)");
+    throw FileError(std::string("libpng: ") + err.message);
+  if (std::fclose(fp.release()) != 0) throw FileError("write failed (disk full?)");
 }
 
 }  // namespace
@@ -75,14 +75,14 @@ void write_png(const std::vector<float>& values01, int width, int height, const 
                int bits) {
   check_writable(path);
   if (bits != 8 && bits != 16)
-    throw Error(path + ": PNG bit depth must be 8 or 16, not " + std::to_string(bits));
+    throw ArgumentError(path + ": PNG bit depth must be 8 or 16, not " + std::to_string(bits));
   if (width <= 0 || height <= 0)
-    throw Error(path + ": PNG size " + std::to_string(width) + "x" + std::to_string(height) +
-                " is not positive");
+    throw ArgumentError(path + ": PNG size " + std::to_string(width) + "x" +
+                        std::to_string(height) + " is not positive");
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   if (values01.size() != n)
-    throw Error(path + ": " + std::to_string(values01.size()) + " values for a " +
-                std::to_string(width) + "x" + std::to_string(height) + " PNG");
+    throw ArgumentError(path + ": " + std::to_string(values01.size()) + " values for a " +
+                        std::to_string(width) + "x" + std::to_string(height) + " PNG");
 
   // Quantise: clamp to [0, 1] (NaN to 0) and round; 16-bit samples are big-endian in PNG.
   const double top = bits == 8 ? 255.0 : 65535.0;
@@ -102,8 +102,10 @@ void write_png(const std::vector<float>& values01, int width, int height, const 
   detail::StagedOutput out(path);
   try {
     write_png_file(pixels, width, height, bits, out.path());
+  } catch (const MemoryError& e) {
+    throw MemoryError(path + ": " + e.what());
   } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
+    throw FileError(path + ": " + e.what());
   }
   out.commit();
 }
@@ -112,17 +114,19 @@ void write_png_rgb8(const std::vector<unsigned char>& rgb, int width, int height
                     const std::string& path) {
   check_writable(path);
   if (width <= 0 || height <= 0)
-    throw Error(path + ": PNG size " + std::to_string(width) + "x" + std::to_string(height) +
-                " is not positive");
+    throw ArgumentError(path + ": PNG size " + std::to_string(width) + "x" +
+                        std::to_string(height) + " is not positive");
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   if (rgb.size() != 3 * n)
-    throw Error(path + ": " + std::to_string(rgb.size()) + " bytes for a " +
-                std::to_string(width) + "x" + std::to_string(height) + " RGB PNG");
+    throw ArgumentError(path + ": " + std::to_string(rgb.size()) + " bytes for a " +
+                        std::to_string(width) + "x" + std::to_string(height) + " RGB PNG");
   detail::StagedOutput out(path);
   try {
     write_png_file(rgb, width, height, 8, out.path(), 3);
+  } catch (const MemoryError& e) {
+    throw MemoryError(path + ": " + e.what());
   } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
+    throw FileError(path + ": " + e.what());
   }
   out.commit();
 }

@@ -19,7 +19,7 @@ VolumeHeader read_raw_header(const std::string& path, const RawLayout& layout) {
         "' (use int8 uint8 int16 uint16 int32 uint32 int64 uint64 float32 float64)");
   detail::validate_geometry(layout.spacing, Vec3{0, 0, 0}, identity3(), path + " (raw layout)");
   const std::size_t tsize = detail::scalar_size(*type);
-  const std::size_t n = detail::checked_voxel_count(layout.dims, tsize, path);
+  const std::size_t n = detail::checked_argument_voxel_count(layout.dims, tsize, path);
   const std::uintmax_t data_bytes = static_cast<std::uintmax_t>(n) * tsize;
   if (layout.header_bytes > std::numeric_limits<std::uintmax_t>::max() - data_bytes)
     throw ArgumentError(path + ": raw header size is too large");
@@ -44,7 +44,7 @@ Volume read_raw(const std::string& path, const RawLayout& layout) {
   read_raw_header(path, layout);
   const auto type = detail::parse_scalar_name(layout.voxel_type);
   const std::size_t tsize = detail::scalar_size(*type);
-  const std::size_t n = detail::checked_voxel_count(layout.dims, tsize, path);
+  const std::size_t n = detail::checked_argument_voxel_count(layout.dims, tsize, path);
   detail::require_host_memory(n * sizeof(float),
                               "volume " + path + " (" + detail::dims_string(layout.dims) + ")");
   Volume v;
@@ -53,7 +53,7 @@ Volume read_raw(const std::string& path, const RawLayout& layout) {
   v.data.resize(n);
 
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw Error(path + ": cannot open for reading");
+  if (!f) throw FileError(path + ": cannot open for reading");
   f.seekg(static_cast<std::streamoff>(layout.header_bytes));
   // Convert in chunks so that the file's own type never needs a full-size buffer.
   const std::size_t chunk_voxels = (std::size_t{1} << 22) / tsize;
@@ -63,11 +63,11 @@ Volume read_raw(const std::string& path, const RawLayout& layout) {
     const std::size_t count = std::min(chunk_voxels, n - done);
     f.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(count * tsize));
     if (static_cast<std::size_t>(f.gcount()) != count * tsize)
-      throw Error(path + ": read failed after " + std::to_string(done) + " voxels");
+      throw FileError(path + ": read failed after " + std::to_string(done) + " voxels");
     detail::convert_to_float(buf.data(), count, *type, swap, v.data.data() + done);
     done += count;
   }
-  validate_volume(v, path);
+  detail::validate_file_volume(v, path);
   detail::protect_inputs({detail::real_path(path)});
   return v;
 }
@@ -76,7 +76,7 @@ namespace detail {
 
 void write_raw_float(const Volume& v, const std::string& path) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw Error("cannot create the file");
+  if (!f) throw FileError("cannot create the file");
   const bool swap = needs_swap(false);
   if (!swap) {
     f.write(reinterpret_cast<const char*>(v.data.data()),
@@ -96,7 +96,7 @@ void write_raw_float(const Volume& v, const std::string& path) {
     }
   }
   f.close();
-  if (!f) throw Error("write failed (disk full?)");
+  if (!f) throw FileError("write failed (disk full?)");
 }
 
 }  // namespace detail

@@ -509,7 +509,7 @@ Volume read_vti_buffer(std::string_view bytes, const std::string& name, VolumeFi
                       &v.at(ox, oy + j, oz + k));
     }
   }
-  validate_volume(v, name);
+  validate_file_volume(v, name);
   return v;
 }
 

@@ -127,7 +127,7 @@ void check_spacing(const Vec3& spacing, const char* what) {
       std::ostringstream os;
       os << what << ": spacing must be positive, got " << spacing[0] << " x " << spacing[1] << " x "
          << spacing[2];
-      throw Error(os.str());
+      throw ArgumentError(os.str());
     }
 }
 
@@ -255,8 +255,10 @@ std::int64_t grid_size(double lo, double hi, double x0, double x1, double step, 
 Volume sample_phantom_band_limited(const Phantom& ph, const Dims3& dims, const Vec3& spacing) {
   for (int a = 0; a < 3; ++a)
     if (dims[a] <= 0 || !(spacing[a] > 0.0) || !std::isfinite(spacing[a]))
-      throw Error("sample_phantom_band_limited: dimensions and spacing must be positive, got " +
-                  describe_grid(dims, spacing));
+      throw ArgumentError(
+          "sample_phantom_band_limited: dimensions and spacing must be positive, "
+          "got " +
+          describe_grid(dims, spacing));
   const Spectrum spec(ph, spacing);
   Vec3 lo{}, hi{};
   spec.bounds(lo, hi);
@@ -275,8 +277,8 @@ Volume sample_phantom_band_limited(const Phantom& ph, const Dims3& dims, const V
   }
   const std::int64_t mx = m[0], my = m[1], mz = m[2], hx = mx / 2 + 1;
   if (std::max({mx, my, mz}) > std::numeric_limits<int>::max() / 2)
-    throw Error("sample_phantom_band_limited: the volume is too large (" +
-                describe_grid(dims, spacing) + ")");
+    throw ArgumentError("sample_phantom_band_limited: the volume is too large (" +
+                        describe_grid(dims, spacing) + ")");
 
   const std::size_t cells = static_cast<std::size_t>(mz) * my * hx;
   const std::size_t voxels = static_cast<std::size_t>(dims[0]) * dims[1] * dims[2];
@@ -404,8 +406,9 @@ Image band_limited_projection(const Phantom& ph, const Vec3& spacing, const Mat3
     std::ostringstream os;
     os << "band-limited projection: the detector needs positive size and pixel pitch, got "
        << d.width << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
-    throw Error(os.str());
+    throw ArgumentError(os.str());
   }
+  validate(d);
   const Spectrum spec(ph, spacing);
   const Vec3 cu = column(r, 0), cv = column(r, 1);
 

@@ -25,8 +25,8 @@ std::string describe_grid(const Dims3& dims, const Vec3& spacing) {
 void check_grid(const Dims3& dims, const Vec3& spacing, const char* what) {
   for (int a = 0; a < 3; ++a) {
     if (dims[a] <= 0 || !(spacing[a] > 0.0) || !std::isfinite(spacing[a])) {
-      throw Error(std::string(what) + ": dimensions and spacing must be positive, got " +
-                  describe_grid(dims, spacing));
+      throw ArgumentError(std::string(what) + ": dimensions and spacing must be positive, got " +
+                          describe_grid(dims, spacing));
     }
   }
 }
@@ -108,7 +108,8 @@ double gaussian_line_integral(const Gaussian& g, const Vec3& p, const Vec3& d) {
 
 Vec3 unit(const Vec3& d) {
   const double n = std::sqrt(dot(d, d));
-  if (!(n > 0.0) || !std::isfinite(n)) throw Error("line integral: direction must be non-zero");
+  if (!(n > 0.0) || !std::isfinite(n))
+    throw ArgumentError("line integral: direction must be non-zero");
   return {d[0] / n, d[1] / n, d[2] / n};
 }
 
@@ -269,10 +270,11 @@ Phantom gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
         dist = std::min(dist, std::sqrt(radius * radius - ks * ks * (1.0 - m * m)) - ks * m);
       }
     } else if (kRequiredReach * sigma_max > radius) {
-      throw Error("gaussian phantom: the volume is too small (" + describe_grid(dims, spacing) +
-                  "); it needs at least 23 voxels along each axis, more with anisotropic "
-                  "spacing (the box less one voxel must hold 4 sigma of Gaussians 2.5 voxels "
-                  "wide)");
+      throw ArgumentError("gaussian phantom: the volume is too small (" +
+                          describe_grid(dims, spacing) +
+                          "); it needs at least 23 voxels along each axis, more with anisotropic "
+                          "spacing (the box less one voxel must hold 4 sigma of Gaussians 2.5 "
+                          "voxels wide)");
     }
     for (int a = 0; a < 3; ++a) g.centre[a] = spec.offset[a] / len * dist;
     g.amplitude = spec.amplitude;
@@ -295,10 +297,10 @@ Phantom box_gaussian_phantom(const Dims3& dims, const Vec3& spacing) {
       g.sigma[a] = std::max(spec.sigma[a] * half[a], kMinSigmaVoxels * spacing[a]);
       const double room = half[a] - kBoxReach * g.sigma[a];
       if (room < 0.0)
-        throw Error("box gaussian phantom: the volume is too small (" +
-                    describe_grid(dims, spacing) +
-                    "); it needs at least 24 voxels along each axis (4.5 sigma of Gaussians 2.5 "
-                    "voxels wide on either side of the centre)");
+        throw ArgumentError(
+            "box gaussian phantom: the volume is too small (" + describe_grid(dims, spacing) +
+            "); it needs at least 24 voxels along each axis (4.5 sigma of Gaussians 2.5 "
+            "voxels wide on either side of the centre)");
       g.centre[a] = std::clamp(spec.offset[a] * half[a], -room, room);
     }
     g.amplitude = spec.amplitude;
@@ -324,8 +326,8 @@ Phantom make_phantom(const std::string& name, const Dims3& dims, const Vec3& spa
   if (name == "shepp-logan" || name == "shepp_logan" || name == "shepp-logan-hard" ||
       name == "shepp_logan_hard")
     return shepp_logan_phantom(dims, spacing);
-  throw Error("unknown phantom '" + name +
-              "'; valid names: gaussians, gaussians-box, shepp-logan, shepp-logan-hard");
+  throw ArgumentError("unknown phantom '" + name +
+                      "'; valid names: gaussians, gaussians-box, shepp-logan, shepp-logan-hard");
 }
 
 bool phantom_band_limited(const std::string& name) {
@@ -429,8 +431,9 @@ Image analytic_projection(const Phantom& ph, const Mat3& r, const Detector& d, c
     std::ostringstream os;
     os << "analytic projection: the detector needs positive size and pixel pitch, got " << d.width
        << " x " << d.height << " pixels of " << d.du << " x " << d.dv;
-    throw Error(os.str());
+    throw ArgumentError(os.str());
   }
+  validate(d);
   Image img;
   img.width = d.width;
   img.height = d.height;

@@ -50,7 +50,7 @@ if(FVR_HAVE_CUDA)
   find_package(CUDAToolkit REQUIRED)
   target_sources(fvr_viewer_gl PRIVATE gl_interop.cu)
   set_target_properties(fvr_viewer_gl PROPERTIES
-    CUDA_ARCHITECTURES "${FVR_CUDA_ARCHITECTURES}"
+    CUDA_ARCHITECTURES "${FVR_CUDA_ARCH_LIST}"
     CUDA_RUNTIME_LIBRARY Shared)
   target_compile_options(fvr_viewer_gl PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall>)
   target_link_libraries(fvr_viewer_gl PRIVATE CUDA::cudart)

@@ -287,6 +287,7 @@ void ViewerCore::request_volume(const std::string& input) {
 
 void ViewerCore::start(Request req) {
   error_.clear();
+  failure_ = nullptr;
   build_start_ = Clock::now();
   build_what_ = req.input ? "loading " + *req.input + ", " + options_text(req.opt)
                           : options_text(req.opt);
@@ -308,8 +309,10 @@ void ViewerCore::start(Request req) {
       r.renderer = make_renderer(*r.volume, req.opt);
     } catch (const std::bad_alloc&) {
       r.error = "out of memory";
+      r.failure = std::current_exception();
     } catch (const std::exception& e) {
       r.error = e.what();
+      r.failure = std::current_exception();
     }
     r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     return r;
@@ -319,6 +322,7 @@ void ViewerCore::start(Request req) {
 void ViewerCore::install(Result r) {
   if (!r.error.empty()) {
     error_ = r.error;
+    failure_ = r.failure;
     if (!queued_) requested_ = installed_;  // the panel goes back to what is shown
     return;
   }
@@ -350,7 +354,10 @@ void ViewerCore::wait_idle() {
   while (building_.valid()) {
     building_.wait();
     poll();
-    if (!error_.empty() && !building_.valid()) throw Error(error_);
+    if (!error_.empty() && !building_.valid()) {
+      if (failure_) std::rethrow_exception(failure_);  // its category: the exit code
+      throw Error(error_);
+    }
   }
   if (!renderer_) throw Error(error_.empty() ? "no renderer" : error_);
 }

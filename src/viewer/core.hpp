@@ -6,6 +6,7 @@
 // nothing but its own request and result.
 #include <chrono>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <future>
 #include <memory>
@@ -102,6 +103,7 @@ class ViewerCore {
     std::string input;
     RenderOptions opt;
     std::string error;
+    std::exception_ptr failure;  ///< what `error` came from, to rethrow with its category
     double seconds = 0;
   };
   void start(Request r);
@@ -117,6 +119,7 @@ class ViewerCore {
   std::string build_what_;
   std::optional<Request> queued_;
   std::string error_;
+  std::exception_ptr failure_;
   double prepare_seconds_ = 0;
 
   Mat3 initial_view_, view_, press_view_;

@@ -111,8 +111,8 @@ void ImageDisplay::resize(int width, int height) {
   const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   if (status != GL_FRAMEBUFFER_COMPLETE)
-    throw Error("OpenGL: the offscreen display target is incomplete (status " +
-                std::to_string(status) + ")");
+    throw DeviceError("OpenGL: the offscreen display target is incomplete (status " +
+                      std::to_string(status) + ")");
   gl_check("allocating the display textures");
   width_ = width;
   height_ = height;

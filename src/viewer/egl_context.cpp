@@ -166,9 +166,9 @@ HeadlessGl::HeadlessGl() : impl_(std::make_unique<Impl>()) {
     }
     tried += (tried.empty() ? "" : "; ") + name + ": " + why;
   }
-  throw Error("no headless OpenGL context through EGL (" +
-              (tried.empty() ? std::string("no EGL display found") : tried) +
-              "); install the EGL and OpenGL driver (Mesa: libegl-mesa0 libgl1-mesa-dri)");
+  throw DeviceError("no headless OpenGL context through EGL (" +
+                    (tried.empty() ? std::string("no EGL display found") : tried) +
+                    "); install the EGL and OpenGL driver (Mesa: libegl-mesa0 libgl1-mesa-dri)");
 }
 
 HeadlessGl::~HeadlessGl() = default;

@@ -21,11 +21,11 @@ namespace fvr::viewer {
 namespace {
 
 void check_frames(const std::vector<GreyFrame>& frames, const std::string& path) {
-  if (frames.empty()) throw Error(path + ": no frames to write");
+  if (frames.empty()) throw ArgumentError(path + ": no frames to write");
   for (const GreyFrame& f : frames)
     if (f.width != frames[0].width || f.height != frames[0].height ||
         f.pixels.size() != static_cast<std::size_t>(f.width) * f.height)
-      throw Error(path + ": frames of different sizes");
+      throw ArgumentError(path + ": frames of different sizes");
 }
 
 std::string shell_quote(const std::string& s) {
@@ -59,21 +59,21 @@ void write_gif(const std::vector<GreyFrame>& frames, int fps, const std::string&
   check_frames(frames, path);
   check_writable(path);
   if (frames[0].width > 65535 || frames[0].height > 65535)
-    throw Error(path + ": a GIF is at most 65535 pixels a side");
+    throw ArgumentError(path + ": a GIF is at most 65535 pixels a side");
   detail::StagedOutput out(path);
   {
     int err = 0;
     GifFile g;
     g.gif = EGifOpenFileName(out.path().c_str(), false, &err);
-    if (!g.gif) throw Error(path + ": giflib: " + GifErrorString(err));
-    auto fail = [&]() { throw Error(path + ": giflib: " + GifErrorString(g.gif->Error)); };
+    if (!g.gif) throw FileError(path + ": giflib: " + GifErrorString(err));
+    auto fail = [&]() { throw FileError(path + ": giflib: " + GifErrorString(g.gif->Error)); };
     GifColorType grey[256];
     for (int i = 0; i < 256; ++i)
       grey[i] = {static_cast<GifByteType>(i), static_cast<GifByteType>(i),
                  static_cast<GifByteType>(i)};
     ColorMap cmap;
     cmap.map = GifMakeMapObject(256, grey);
-    if (!cmap.map) throw Error(path + ": giflib: no colour map");
+    if (!cmap.map) throw MemoryError(path + ": giflib: no colour map");
     EGifSetGifVersion(g.gif, true);
     const int w = frames[0].width, h = frames[0].height;
     if (EGifPutScreenDesc(g.gif, w, h, 8, 0, cmap.map) == GIF_ERROR) fail();
@@ -106,7 +106,7 @@ void write_gif(const std::vector<GreyFrame>& frames, int fps, const std::string&
     GifFileType* gif = g.gif;
     g.gif = nullptr;
     if (EGifCloseFile(gif, &err) == GIF_ERROR)
-      throw Error(path + ": giflib: " + GifErrorString(err));
+      throw FileError(path + ": giflib: " + GifErrorString(err));
   }
   out.commit();
 }
@@ -128,8 +128,9 @@ void write_mp4(const std::vector<GreyFrame>& frames, int fps, const std::string&
   check_writable(path);
   const std::string ffmpeg = find_ffmpeg();
   if (ffmpeg.empty())
-    throw Error(path + ": MP4 export needs the ffmpeg program, and none is on PATH (install "
-                       "ffmpeg, or use --gif)");
+    throw ArgumentError(path +
+                        ": MP4 export needs the ffmpeg program, and none is on PATH (install "
+                        "ffmpeg, or use --gif)");
   detail::StagedOutput out(path);
   std::ostringstream cmd;
   cmd << shell_quote(ffmpeg) << " -hide_banner -loglevel error -nostdin -y -f rawvideo"
@@ -142,14 +143,14 @@ void write_mp4(const std::vector<GreyFrame>& frames, int fps, const std::string&
     ~IgnorePipe() { std::signal(SIGPIPE, old); }
   } ignore_pipe;
   std::FILE* pipe = popen(cmd.str().c_str(), "w");
-  if (!pipe) throw Error(path + ": cannot start ffmpeg");
+  if (!pipe) throw FileError(path + ": cannot start ffmpeg");
   bool ok = true;
   for (const GreyFrame& f : frames)
     ok = ok && std::fwrite(f.pixels.data(), 1, f.pixels.size(), pipe) == f.pixels.size();
   const int status = pclose(pipe);
   if (!ok || status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw Error(path + ": ffmpeg failed (exit status " +
-                std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+    throw FileError(path + ": ffmpeg failed (exit status " +
+                    std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
   out.commit();
 }
 

@@ -35,8 +35,9 @@ GLuint compile(GLenum type, const char* source) {
     std::string m(log.data());
     for (char& c : m)
       if (c == '\n') c = ' ';
-    throw Error(std::string("OpenGL: the ") + (type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
-                " shader did not compile: " + m);
+    throw DeviceError(std::string("OpenGL: the ") +
+                      (type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
+                      " shader did not compile: " + m);
   }
   return s;
 }
@@ -48,7 +49,7 @@ void gl_check(const char* what) {
   if (e == GL_NO_ERROR) return;
   while (glGetError() != GL_NO_ERROR) {
   }
-  throw Error(std::string("OpenGL: ") + what + " failed (" + gl_error_name(e) + ")");
+  throw DeviceError(std::string("OpenGL: ") + what + " failed (" + gl_error_name(e) + ")");
 }
 
 GlObject make_texture() {
@@ -92,7 +93,7 @@ GlObject make_program(const char* vertex_source, const char* fragment_source) {
   if (!ok) {
     char log[1024] = "";
     glGetProgramInfoLog(p.id(), sizeof log, nullptr, log);
-    throw Error(std::string("OpenGL: the shader program did not link: ") + log);
+    throw DeviceError(std::string("OpenGL: the shader program did not link: ") + log);
   }
   gl_check("building a shader program");
   return p;

@@ -17,8 +17,8 @@ namespace {
 
 void check(cudaError_t e, const char* call, int line) {
   if (e == cudaSuccess) return;
-  throw Error(std::string("CUDA-OpenGL interop: ") + call + " failed: " + cudaGetErrorString(e) +
-              " (" + __FILE__ + ":" + std::to_string(line) + ")");
+  throw DeviceError(std::string("CUDA-OpenGL interop: ") + call + " failed: " +
+                    cudaGetErrorString(e) + " (" + __FILE__ + ":" + std::to_string(line) + ")");
 }
 #define FVR_INTEROP_CHECK(call) check((call), #call, __LINE__)
 
@@ -54,7 +54,7 @@ void InteropBuffer::render(Renderer& r, const Mat3& view) {
   std::size_t bytes = 0;
   FVR_INTEROP_CHECK(cudaGraphicsResourceGetMappedPointer(&ptr, &bytes, impl_->resource));
   if (bytes < impl_->floats * sizeof(float))
-    throw Error("CUDA-OpenGL interop: the mapped pixel buffer is smaller than the image");
+    throw DeviceError("CUDA-OpenGL interop: the mapped pixel buffer is smaller than the image");
   // render_device returns once the image is in the buffer, so unmapping after it is ordered.
   r.render_device(std::span<const Mat3>(&view, 1), static_cast<float*>(ptr));
 }

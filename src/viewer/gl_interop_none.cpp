@@ -8,7 +8,7 @@ struct InteropBuffer::Impl {};
 
 bool InteropBuffer::compiled() { return false; }
 InteropBuffer::InteropBuffer(GLuint, std::size_t) {
-  throw Error("CUDA-OpenGL interop: fvr was built without CUDA");
+  throw DeviceError("CUDA-OpenGL interop: fvr was built without CUDA");
 }
 InteropBuffer::~InteropBuffer() = default;
 void InteropBuffer::render(Renderer&, const Mat3&) {}

@@ -24,36 +24,40 @@ std::string join(const std::string& dir, const std::string& name) {
 
 void check_config(const ViewerConfig& cfg, bool headless) {
   if (headless && cfg.script.empty() && cfg.turntable <= 0)
-    throw Error("--headless needs --script FILE and/or --turntable N (what to render)");
+    throw ArgumentError("--headless needs --script FILE and/or --turntable N (what to render)");
   if (!headless && cfg.turntable > 0)
-    throw Error("--turntable is for --headless mode (in the window, drag to turn the volume)");
+    throw ArgumentError(
+        "--turntable is for --headless mode (in the window, drag to turn the volume)");
   if ((!cfg.gif.empty() || !cfg.mp4.empty()) && cfg.turntable <= 0)
-    throw Error("--gif and --mp4 export a turntable: add --turntable N");
-  if (cfg.turntable > 100000) throw Error("--turntable: at most 100000 views");
-  if (cfg.fps < 1 || cfg.fps > 100) throw Error("--fps: 1 to 100 frames per second");
+    throw ArgumentError("--gif and --mp4 export a turntable: add --turntable N");
+  if (cfg.turntable > 100000) throw ArgumentError("--turntable: at most 100000 views");
+  if (cfg.fps < 1 || cfg.fps > 100) throw ArgumentError("--fps: 1 to 100 frames per second");
   if (cfg.window_width < 16 || cfg.window_height < 16 || cfg.window_width > 16384 ||
       cfg.window_height > 16384)
-    throw Error("--window-size: 16 to 16384 pixels a side");
+    throw ArgumentError("--window-size: 16 to 16384 pixels a side");
   std::error_code ec;
   if (!std::filesystem::is_directory(cfg.out_dir, ec))
-    throw Error("--out-dir '" + cfg.out_dir + "' is not an existing folder");
+    throw FileError("--out-dir '" + cfg.out_dir + "' is not an existing folder");
   check_writable(join(cfg.out_dir, "frame_000.png"));
   if (!cfg.script.empty()) {
     for (const ScriptCommand& c : read_script(cfg.script))
       if (headless && c.kind == ScriptCommand::Kind::screenshot)
-        throw Error("script '" + cfg.script + "' line " + std::to_string(c.line) +
-                    ": 'screenshot' needs the window; in --headless mode use 'save'");
+        throw FormatError("script '" + cfg.script + "' line " + std::to_string(c.line) +
+                          ": 'screenshot' needs the window; in --headless mode use 'save'");
   }
   if (!cfg.gif.empty()) {
-    if (file_extension(cfg.gif) != ".gif") throw Error("--gif '" + cfg.gif + "': use a .gif name");
+    if (file_extension(cfg.gif) != ".gif")
+      throw ArgumentError("--gif '" + cfg.gif + "': use a .gif name");
     check_writable(cfg.gif);
   }
   if (!cfg.mp4.empty()) {
-    if (file_extension(cfg.mp4) != ".mp4") throw Error("--mp4 '" + cfg.mp4 + "': use a .mp4 name");
+    if (file_extension(cfg.mp4) != ".mp4")
+      throw ArgumentError("--mp4 '" + cfg.mp4 + "': use a .mp4 name");
     check_writable(cfg.mp4);
     if (find_ffmpeg().empty())
-      throw Error("--mp4 needs the ffmpeg program, and none is on PATH (install ffmpeg, or use "
-                  "--gif)");
+      throw ArgumentError(
+          "--mp4 needs the ffmpeg program, and none is on PATH (install ffmpeg, or use "
+          "--gif)");
   }
 }
 

@@ -46,7 +46,7 @@ bool is_plain_png_name(const std::string& n) {
 
 std::vector<ScriptCommand> read_script(const std::string& path) {
   std::ifstream f(path);
-  if (!f) throw Error("script '" + path + "': cannot be read");
+  if (!f) throw FileError("script '" + path + "': cannot be read");
   std::vector<ScriptCommand> out;
   std::string line;
   int number = 0;
@@ -142,13 +142,13 @@ std::vector<ScriptCommand> read_script(const std::string& path) {
       } else {
         throw Error("unknown command '" + word + "'");
       }
-    } catch (const Error& e) {
+    } catch (const Error& e) {  // every mistake on a line is the script file's content
       const std::string m = e.what();
-      throw Error(m.rfind("script '", 0) == 0 ? m : where + ": " + m);
+      throw FormatError(m.rfind("script '", 0) == 0 ? m : where + ": " + m);
     }
     out.push_back(std::move(c));
   }
-  if (f.bad()) throw Error("script '" + path + "': read error");
+  if (f.bad()) throw FileError("script '" + path + "': read error");
   return out;
 }
 

@@ -31,9 +31,10 @@ std::string g_glfw_error;
 void on_glfw_error(int, const char* text) { g_glfw_error = text ? text : "unknown GLFW error"; }
 
 [[noreturn]] void no_display(const std::string& why) {
-  throw Error("no display available (" + why +
-              "): run fvr view under X11, or render without a window: fvr view INPUT --headless "
-              "--script FILE | --turntable N --out-dir DIR");
+  throw DeviceError(
+      "no display available (" + why +
+      "): run fvr view under X11, or render without a window: fvr view INPUT --headless "
+      "--script FILE | --turntable N --out-dir DIR");
 }
 
 struct GlfwLibrary {
@@ -63,7 +64,7 @@ struct ImGuiSession {
     // After fvr's callbacks are set: ImGui chains to them.
     if (!ImGui_ImplGlfw_InitForOpenGL(w, true) || !ImGui_ImplOpenGL3_Init("#version 330")) {
       ImGui::DestroyContext();
-      throw Error("Dear ImGui could not start on this OpenGL context");
+      throw DeviceError("Dear ImGui could not start on this OpenGL context");
     }
   }
   ~ImGuiSession() {
