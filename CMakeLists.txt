@@ -218,6 +218,7 @@ if(FVR_HAVE_CUDA)
   target_link_libraries(fvr_cuda INTERFACE fvr)
   set_target_properties(fvr_cuda PROPERTIES EXPORT_NAME cuda)
 endif()
+add_subdirectory(bench/lib)    # the benchmarks' shared helpers, the CPU benchmark (fvr bench)
 if(FVR_HAVE_CLI)
   add_subdirectory(src/cli)    # the fvr command
 else()

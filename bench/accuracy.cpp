@@ -18,6 +18,7 @@
 #include "fvr/fvr.hpp"
 
 using fvr::bench::rel_l2;
+using fvr::bench::stats;
 
 namespace {
 
@@ -26,7 +27,8 @@ namespace {
 void converged_table(const std::vector<std::pair<std::string, fvr::Volume>>& vols,
                      fvr::Backend backend) {
   std::vector<fvr::Mat3> views;
-  for (const char* a : {"x", "y", "z", "-x", "-y", "-z"}) views.push_back(fvr::rotation_for_axis(a));
+  for (const char* a : {"x", "y", "z", "-x", "-y", "-z"})
+    views.push_back(fvr::rotation_for_axis(a));
   views.push_back(fvr::rotation_from_azimuth_elevation(30, 20));
   views.push_back(fvr::rotation_from_azimuth_elevation(45, 35.264));
   views.push_back(fvr::rotation_from_azimuth_elevation(90, 0));
@@ -52,9 +54,10 @@ void converged_table(const std::vector<std::pair<std::string, fvr::Volume>>& vol
         worst[f][c] = std::max(worst[f][c], rel_l2(r->render(views[i]).pixels, refs[i].pixels));
     }
   }
-  std::printf("\nAgainst the converged render (kb:8, pad 3): worst relative L2 over 6 axis and 4 "
-              "oblique views, pad 2, compensated, %s backend\n\n| filter |",
-              fvr::backend_name(backend).c_str());
+  std::printf(
+      "\nAgainst the converged render (kb:8, pad 3): worst relative L2 over 6 axis and 4 "
+      "oblique views, pad 2, compensated, %s backend\n\n| filter |",
+      fvr::backend_name(backend).c_str());
   for (const auto& v : vols) std::printf(" %s |", v.first.c_str());
   std::printf("\n|---|");
   for (std::size_t c = 0; c < vols.size(); ++c) std::printf("---|");
@@ -76,19 +79,19 @@ int main(int argc, char** argv) {
     const fvr::Vec3 spacing = {1, 1, 1};
     fvr::Phantom ph = fvr::gaussian_phantom(dims, spacing);
     fvr::Volume vol = fvr::sample_phantom(ph, dims, spacing);
-    const std::vector<fvr::Mat3> views = {
-        fvr::rotation_from_azimuth_elevation(30, 20),
-        fvr::rotation_from_azimuth_elevation(45, 35.264),
-        fvr::rotation_from_azimuth_elevation(73, -40, 15),
-        fvr::rotation_from_azimuth_elevation(151, 12, -30),
-        fvr::rotation_from_euler_zyz(200, 63, 11)};
+    const std::vector<fvr::Mat3> views = {fvr::rotation_from_azimuth_elevation(30, 20),
+                                          fvr::rotation_from_azimuth_elevation(45, 35.264),
+                                          fvr::rotation_from_azimuth_elevation(73, -40, 15),
+                                          fvr::rotation_from_azimuth_elevation(151, 12, -30),
+                                          fvr::rotation_from_euler_zyz(200, 63, 11)};
     std::vector<fvr::Image> refs;
     fvr::Detector det = fvr::resolve_detector({}, vol);
     for (const auto& v : views) refs.push_back(fvr::analytic_projection(ph, v, det));
 
-    std::printf("Gaussian phantom %lld^3, %zu oblique views, %s backend; worst (median) "
-                "relative L2 error over the views\n\n",
-                static_cast<long long>(n), views.size(), fvr::backend_name(backend).c_str());
+    std::printf(
+        "Gaussian phantom %lld^3, %zu oblique views, %s backend; worst (median) "
+        "relative L2 error over the views\n\n",
+        static_cast<long long>(n), views.size(), fvr::backend_name(backend).c_str());
     std::printf("| filter | pad 1, compensated | pad 1, raw | pad 2, compensated | pad 2, raw |\n");
     std::printf("|---|---|---|---|---|\n");
     const std::vector<std::string> filters = {"nearest", "trilinear", "sinc:5", "cubic",
@@ -106,8 +109,8 @@ int main(int argc, char** argv) {
           std::vector<double> errs;
           for (std::size_t i = 0; i < views.size(); ++i)
             errs.push_back(rel_l2(r->render(views[i]).pixels, refs[i].pixels));
-          std::sort(errs.begin(), errs.end());
-          std::printf(" %.2e (%.2e) |", errs.back(), errs[errs.size() / 2]);
+          const fvr::bench::Stats e = stats(errs);
+          std::printf(" %.2e (%.2e) |", e.max, e.median);
         }
       }
       std::printf("\n");
@@ -121,9 +124,8 @@ int main(int argc, char** argv) {
       std::vector<double> errs;
       for (std::size_t i = 0; i < views.size(); ++i)
         errs.push_back(rel_l2(r->render(views[i]).pixels, refs[i].pixels));
-      std::sort(errs.begin(), errs.end());
-      std::printf("| ray sum, step %.2f | %.2e (%.2e) | | | |\n", step, errs.back(),
-                  errs[errs.size() / 2]);
+      const fvr::bench::Stats e = stats(errs);
+      std::printf("| ray sum, step %.2f | %.2e (%.2e) | | | |\n", step, e.max, e.median);
     }
 
     std::vector<std::pair<std::string, fvr::Volume>> vols;

@@ -23,7 +23,8 @@
 #include <vector>
 
 #include "bench_util.hpp"
-#include "cuda/cuda_renderers.hpp"
+#include "cuda_measure.hpp"
+#include "fvr/cuda.hpp"
 #include "fvr/error.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr/renderer.hpp"
@@ -31,22 +32,16 @@
 namespace {
 
 using namespace fvr;
-using Clock = std::chrono::steady_clock;
-
-double wall_ms(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-struct Stat {
-  double min = 0, median = 0;
-};
-Stat stat(std::vector<double> v) {
-  if (v.empty()) return {};
-  std::sort(v.begin(), v.end());
-  return {v.front(), v[v.size() / 2]};
-}
-
+// The benchmarks' shared helpers (bench/lib/bench_util.hpp): wall clock, statistics (the
+// median of an even count is the mean of the two middle samples; without samples NaN, JSON
+// null), relative L2, JSON numbers and staged output.
+using fvr::bench::Clock;
+using fvr::bench::json_number;
+using fvr::bench::json_stat;
 using fvr::bench::rel_l2;
+using fvr::bench::wall_ms;
+using Stat = fvr::bench::Stats;
+Stat stat(const std::vector<double>& v) { return fvr::bench::stats(v); }
 
 std::vector<Mat3> random_views(int n, unsigned seed) {
   std::mt19937 rng(seed);
@@ -105,14 +100,8 @@ struct SizeResult {
   Stat ray_ms;
   double ray_error = 0;
   double plain_fft3d = -1;
-  detail::CudaMemoryPlan mem;
+  cuda::DeviceMemoryPlan mem;
 };
-
-std::string json_stat(const char* k, const Stat& s) {
-  std::ostringstream os;
-  os << "\"" << k << "\": {\"min\": " << s.min << ", \"median\": " << s.median << "}";
-  return os.str();
-}
 
 // The filter of the stage table: the default (kb:5), or trilinear for the peer comparison (the
 // peers interpolate trilinearly: like for like).
@@ -126,12 +115,12 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
   opt.backend = Backend::cuda;
   opt.filter = g_table_filter;
   std::vector<double> up, pre, fft, ctor;
-  std::unique_ptr<detail::FourierCuda> r;
+  std::unique_ptr<cuda::FourierRenderer> r;
   const int builds = n <= 512 ? 3 : 1;
   for (int b = 0; b < builds; ++b) {
     r.reset();
     auto t0 = Clock::now();
-    r = std::make_unique<detail::FourierCuda>(smp.volume, opt);
+    r = cuda::make_fourier_renderer(smp.volume, opt);
     ctor.push_back(wall_ms(t0));
     StageTimes t = r->times();
     up.push_back(t.upload_ms);
@@ -148,7 +137,7 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
   // Single views: the graph without events replayed into device memory (device time between
   // events on the stream around the launch, and the host's wall time of the call) ...
   std::vector<Mat3> views = random_views(std::max(repeats, 64), 1234u + n);
-  detail::DeviceFloats d1(npix);
+  cuda::DeviceBuffer d1(npix);
   for (int i = 0; i < 20; ++i)
     r->render_device(std::span<const Mat3>(&views[i % views.size()], 1), d1.data());
   std::vector<double> sl, ff, cr, dt, wl, ht, tt;
@@ -183,7 +172,7 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
   R.batch_views = r->batch_views();
   R.batch_count = n <= 128 ? 4096 : n <= 256 ? 2048 : n <= 512 ? 512 : 128;
   std::vector<Mat3> bv = random_views(R.batch_count, 99u + n);
-  detail::DeviceFloats db(bv.size() * npix);
+  cuda::DeviceBuffer db(bv.size() * npix);
   db.poison();
   r->render_device(bv, db.data());  // warm-up (and the tail plan)
   std::vector<double> per;
@@ -207,16 +196,17 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
 
   r.reset();
   // The other ways of doing the forward FFT, for comparison.
-  for (auto [mode, name] : {std::pair{detail::PrepareMode::skip_zeros, "skip_zeros"},
-                            std::pair{detail::PrepareMode::plain_3d, "plain_3d"}}) {
+  for (auto [mode, name] : {std::pair{cuda::PrepareMode::skip_zeros, "skip_zeros"},
+                            std::pair{cuda::PrepareMode::plain_3d, "plain_3d"}}) {
     try {
-      detail::FourierCudaTuning t;
+      cuda::Tuning t;
       t.prepare = mode;
-      detail::FourierCuda p(smp.volume, opt, t);
-      R.modes.push_back({p.prepare_report() + "; prepare " +
-                             std::to_string(p.times().prepare_ms) + " ms",
-                         p.times().fft3d_ms});
-      if (mode == detail::PrepareMode::plain_3d) R.plain_fft3d = p.times().fft3d_ms;
+      auto p_owner = cuda::make_fourier_renderer(smp.volume, opt, t);
+      auto& p = *p_owner;
+      R.modes.push_back(
+          {p.prepare_report() + "; prepare " + std::to_string(p.times().prepare_ms) + " ms",
+           p.times().fft3d_ms});
+      if (mode == cuda::PrepareMode::plain_3d) R.plain_fft3d = p.times().fft3d_ms;
     } catch (const Error& e) {
       std::fprintf(log, "  %s at N=%d: %s\n", name, n, e.what());
     }
@@ -224,7 +214,8 @@ SizeResult bench_size(int n, int repeats, bool with_ray, std::FILE* log) {
   if (with_ray) {
     RenderOptions ro = opt;
     ro.method = Method::raycast;
-    detail::RaycastCuda ray(smp.volume, ro);
+    std::unique_ptr<Renderer> ray_owner = make_renderer(smp.volume, ro);
+    Renderer& ray = *ray_owner;
     std::vector<double> ms;
     for (int i = 0; i < 23; ++i) {
       ray.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
@@ -252,48 +243,49 @@ void bench_filters(int n, int repeats, std::FILE* out, std::ostringstream& json)
                                               {FilterKind::kaiser_bessel, 5},
                                               {FilterKind::kaiser_bessel, 6},
                                               {FilterKind::kaiser_bessel, 8}})
-   for (int variant : {0, 1, 2, 3}) {
-    // The wide filters run four times: the default kernel (paired 16-byte loads, tap
-    // polynomials), one load per tap, kernel_weight() per tap instead of the polynomials, and
-    // the paired loads from the fp16 copy of the spectrum.
-    if (variant > 0 && (f.kind == FilterKind::nearest || f.kind == FilterKind::trilinear))
-      continue;
-    RenderOptions opt;
-    opt.backend = Backend::cuda;
-    opt.filter = f;
-    detail::FourierCudaTuning tuning;
-    tuning.per_tap_loads = variant == 1;
-    tuning.direct_weights = variant == 2;
-    tuning.half_spectrum = variant == 3;
-    detail::FourierCuda r(smp.volume, opt, tuning);
-    const std::string name =
-        filter_name(f) + (variant == 1   ? " per-tap"
-                          : variant == 2 ? " direct-w"
-                          : variant == 3 ? " fp16"
-                                         : "");
-    double err = accuracy(r, smp.phantom);
-    std::vector<Mat3> views = random_views(repeats, 7);
-    detail::DeviceFloats d1(static_cast<std::size_t>(r.detector().width) * r.detector().height);
-    for (int i = 0; i < 10; ++i) r.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
-    std::vector<double> sl, ff, cr, dt;
-    for (const Mat3& m : views) {
-      r.render_device(std::span<const Mat3>(&m, 1), d1.data());
-      dt.push_back(r.last_view_device_ms());
+    for (int variant : {0, 1, 2, 3}) {
+      // The wide filters run four times: the default kernel (paired 16-byte loads, tap
+      // polynomials), one load per tap, kernel_weight() per tap instead of the polynomials, and
+      // the paired loads from the fp16 copy of the spectrum.
+      if (variant > 0 && (f.kind == FilterKind::nearest || f.kind == FilterKind::trilinear))
+        continue;
+      RenderOptions opt;
+      opt.backend = Backend::cuda;
+      opt.filter = f;
+      cuda::Tuning tuning;
+      tuning.per_tap_loads = variant == 1;
+      tuning.direct_weights = variant == 2;
+      tuning.half_spectrum = variant == 3;
+      auto r_owner = cuda::make_fourier_renderer(smp.volume, opt, tuning);
+      auto& r = *r_owner;
+      const std::string name = filter_name(f) + (variant == 1   ? " per-tap"
+                                                 : variant == 2 ? " direct-w"
+                                                 : variant == 3 ? " fp16"
+                                                                : "");
+      double err = accuracy(r, smp.phantom);
+      std::vector<Mat3> views = random_views(repeats, 7);
+      cuda::DeviceBuffer d1(static_cast<std::size_t>(r.detector().width) * r.detector().height);
+      for (int i = 0; i < 10; ++i)  // warm-up (views may be fewer than 10: --repeats)
+        r.render_device(std::span<const Mat3>(&views[i % views.size()], 1), d1.data());
+      std::vector<double> sl, ff, cr, dt;
+      for (const Mat3& m : views) {
+        r.render_device(std::span<const Mat3>(&m, 1), d1.data());
+        dt.push_back(r.last_view_device_ms());
+      }
+      std::vector<float> host(d1.size());
+      for (std::size_t i = 0; i < views.size() && i < 50; ++i) {
+        r.render(views[i], std::span<float>(host));
+        StageTimes t = r.times();
+        sl.push_back(t.slice_ms), ff.push_back(t.ifft2d_ms), cr.push_back(t.crop_ms);
+      }
+      std::fprintf(out, "  %-12s %10.1f %10.1f %10.1f %10.1f %12.3e\n", name.c_str(),
+                   1e3 * stat(sl).median, 1e3 * stat(ff).median, 1e3 * stat(cr).median,
+                   1e3 * stat(dt).median, err);
+      json << (first ? "" : ", ") << "{\"filter\": \"" << name << "\", "
+           << json_stat("device_ms", stat(dt)) << ", " << json_stat("slice_ms", stat(sl))
+           << ", \"error\": " << json_number(err) << "}";
+      first = false;
     }
-    std::vector<float> host(d1.size());
-    for (std::size_t i = 0; i < views.size() && i < 50; ++i) {
-      r.render(views[i], std::span<float>(host));
-      StageTimes t = r.times();
-      sl.push_back(t.slice_ms), ff.push_back(t.ifft2d_ms), cr.push_back(t.crop_ms);
-    }
-    std::fprintf(out, "  %-12s %10.1f %10.1f %10.1f %10.1f %12.3e\n", name.c_str(),
-                 1e3 * stat(sl).median, 1e3 * stat(ff).median, 1e3 * stat(cr).median,
-                 1e3 * stat(dt).median, err);
-    json << (first ? "" : ", ") << "{\"filter\": \"" << name << "\", "
-         << json_stat("device_ms", stat(dt)) << ", " << json_stat("slice_ms", stat(sl))
-         << ", \"error\": " << err << "}";
-    first = false;
-  }
   json << "],\n";
 }
 
@@ -316,17 +308,18 @@ void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
       RenderOptions opt;
       opt.backend = Backend::cuda;
       opt.filter = f;
-      detail::FourierCudaTuning t;
+      cuda::Tuning t;
       t.slice_block_x = bx;
       t.half_spectrum = shape < 0;
-      detail::FourierCuda r(smp.volume, opt, t);
+      auto r_owner = cuda::make_fourier_renderer(smp.volume, opt, t);
+      auto& r = *r_owner;
       std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
       std::vector<double> sl;
       for (int i = 0; i < 60; ++i) {
         r.render(views[static_cast<std::size_t>(i)], std::span<float>(host));
         if (i >= 5) sl.push_back(r.times().slice_ms);
       }
-      detail::DeviceFloats d(views.size() * host.size());
+      cuda::DeviceBuffer d(views.size() * host.size());
       r.render_device(views, d.data());
       r.render_device(views, d.data());
       const double batch_us = 1e3 * r.times().slice_ms / static_cast<double>(views.size());
@@ -335,24 +328,27 @@ void bench_slice_shapes(int n, std::FILE* out, std::ostringstream& json) {
       json << (first ? "" : ", ") << "{\"filter\": \"" << filter_name(f)
            << "\", \"block_x\": " << bx << ", \"fp16\": " << (shape < 0 ? "true" : "false")
 
-           << ", \"slice_us\": " << 1e3 * stat(sl).median
-           << ", \"batch_slice_us\": " << batch_us << "}";
+           << ", \"slice_us\": " << 1e3 * stat(sl).median << ", \"batch_slice_us\": " << batch_us
+           << "}";
       first = false;
     }
     std::fprintf(out, "\n");
     std::fflush(out);
   }
   json << "],\n";
-  std::fprintf(out, "\nOne view to pageable host memory at N=%d, kb:5 (render(): wall us min / "
-                    "median; timed graph device us median)\n", n);
+  std::fprintf(out,
+               "\nOne view to pageable host memory at N=%d, kb:5 (render(): wall us min / "
+               "median; timed graph device us median)\n",
+               n);
   json << "  \"to_host_" << n << "\": [";
   first = true;
   for (int bands : {0, 1, 2, 4, 8}) {
     RenderOptions opt;
     opt.backend = Backend::cuda;
-    detail::FourierCudaTuning t;
+    cuda::Tuning t;
     t.host_bands = bands;
-    detail::FourierCuda r(smp.volume, opt, t);
+    auto r_owner = cuda::make_fourier_renderer(smp.volume, opt, t);
+    auto& r = *r_owner;
     std::vector<float> host(static_cast<std::size_t>(r.detector().width) * r.detector().height);
     std::vector<double> wall, dev;
     for (int i = 0; i < 105; ++i) {
@@ -378,13 +374,14 @@ void bench_chunks(int n, std::FILE* out, std::ostringstream& json) {
   for (int chunk : {32, 64, 128, 256, 512, 1024}) {
     RenderOptions opt;
     opt.backend = Backend::cuda;
-    detail::FourierCudaTuning t;
+    cuda::Tuning t;
     t.batch_views = chunk;
     try {
-      detail::FourierCuda r(smp.volume, opt, t);
+      auto r_owner = cuda::make_fourier_renderer(smp.volume, opt, t);
+      auto& r = *r_owner;
       const int count = std::max(2048, 4 * chunk);
       std::vector<Mat3> views = random_views(count, 5);
-      detail::DeviceFloats d(views.size() * r.detector().width * r.detector().height);
+      cuda::DeviceBuffer d(views.size() * r.detector().width * r.detector().height);
       r.render_device(views, d.data());
       std::vector<double> per;
       for (int rep = 0; rep < 5; ++rep) {
@@ -409,22 +406,24 @@ void bench_chunks(int n, std::FILE* out, std::ostringstream& json) {
 // views (random orientations and 1-degree steps), batches, and the wide filters.
 void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) {
   Sample smp = make_sample(n);
-  std::fprintf(out, "\nSpectrum order at N=%d (device us median [min]; batch wall us per view)\n", n);
+  std::fprintf(out, "\nSpectrum order at N=%d (device us median [min]; batch wall us per view)\n",
+               n);
   json << "  \"orders_" << n << "\": [";
   bool first = true;
-  for (auto [order, name] : {std::pair{SpectrumOrder::linear, "linear"},
-                             std::pair{SpectrumOrder::bricked, "bricked"}}) {
-    for (FilterSpec f : {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::cubic},
-                         FilterSpec{FilterKind::kaiser_bessel, 5},
-                         FilterSpec{FilterKind::kaiser_bessel, 6}}) {
+  for (auto [order, name] :
+       {std::pair{SpectrumOrder::linear, "linear"}, std::pair{SpectrumOrder::bricked, "bricked"}}) {
+    for (FilterSpec f :
+         {FilterSpec{FilterKind::trilinear}, FilterSpec{FilterKind::cubic},
+          FilterSpec{FilterKind::kaiser_bessel, 5}, FilterSpec{FilterKind::kaiser_bessel, 6}}) {
       RenderOptions opt;
       opt.backend = Backend::cuda;
       opt.filter = f;
       opt.spectrum_order = order;
-      detail::FourierCuda r(smp.volume, opt);
+      auto r_owner = cuda::make_fourier_renderer(smp.volume, opt);
+      auto& r = *r_owner;
       const Detector& d = r.detector();
       const std::size_t npix = static_cast<std::size_t>(d.width) * d.height;
-      detail::DeviceFloats d1(npix);
+      cuda::DeviceBuffer d1(npix);
       std::vector<Mat3> views = random_views(std::max(repeats, 64), 4321u + n);
       std::vector<double> a, b;
       for (int i = 0; i < 10; ++i) r.render_device(std::span<const Mat3>(&views[i], 1), d1.data());
@@ -440,7 +439,7 @@ void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) 
       double batch = 0;
       if (f.kind == FilterKind::trilinear || f.width == 5) {
         std::vector<Mat3> many = random_views(2 * r.batch_views(), 78);
-        detail::DeviceFloats db(many.size() * npix);
+        cuda::DeviceBuffer db(many.size() * npix);
         r.render_device(many, db.data());
         std::vector<double> c;
         for (int rep = 0; rep < 3; ++rep) {
@@ -451,14 +450,16 @@ void bench_orders(int n, int repeats, std::FILE* out, std::ostringstream& json) 
         batch = stat(c).median;
       }
       const double err = accuracy(r, smp.phantom);
-      std::fprintf(out, "  %-8s %-10s fft+layout %.2f ms (%s); view %.1f [%.1f]; 1-deg %.1f; batch %.3f; error %.2e\n",
+      std::fprintf(out,
+                   "  %-8s %-10s fft+layout %.2f ms (%s); view %.1f [%.1f]; 1-deg %.1f; batch "
+                   "%.3f; error %.2e\n",
                    name, filter_name(f).c_str(), r.times().fft3d_ms, r.prepare_report().c_str(),
                    stat(a).median, stat(a).min, stat(b).median, batch, err);
       json << (first ? "" : ", ") << "{\"order\": \"" << name << "\", \"filter\": \""
            << filter_name(f) << "\", \"fft3d_ms\": " << r.times().fft3d_ms
            << ", \"view_us\": " << stat(a).median << ", \"view_min_us\": " << stat(a).min
            << ", \"turntable_us\": " << stat(b).median << ", \"batch_us\": " << batch
-           << ", \"error\": " << err << "}";
+           << ", \"error\": " << json_number(err) << "}";
       first = false;
     }
   }
@@ -472,13 +473,15 @@ void bench_c2r_sizes(int n, std::FILE* out, std::ostringstream& json) {
   RenderOptions opt;
   opt.backend = Backend::cuda;
   const MemoryPlan m = plan_memory({n, n, n}, {1, 1, 1}, opt);
-  std::fprintf(out, "\nInverse FFT alone at N=%d (cuFFT C2R, median device us; the view uses %dx%d)\n ",
+  std::fprintf(out,
+               "\nInverse FFT alone at N=%d (cuFFT C2R, median device us; the view uses %dx%d)\n ",
                n, m.fft_width, m.fft_height);
   json << "  \"c2r_" << n << "\": [";
   bool first = true;
-  for (int s : {m.fft_width, 640, 648, 672, 700, 720, 750, 768, 784, 800, 810, 864, 896, 960, 1024}) {
+  for (int s :
+       {m.fft_width, 640, 648, 672, 700, 720, 750, 768, 784, 800, 810, 864, 896, 960, 1024}) {
     if (s < m.fft_width || (s == m.fft_width && !first)) continue;
-    const double us = detail::measure_c2r_us(s, s);
+    const double us = bench::measure_c2r_us(s, s);
     std::fprintf(out, " %d: %.2f", s, us);
     json << (first ? "" : ", ") << "{\"size\": " << s << ", \"us\": " << us << "}";
     first = false;
@@ -493,10 +496,10 @@ int largest_fitting(std::FILE* out, std::size_t free_bytes, const char* what) {
   opt.backend = Backend::cuda;
   int best = 0;
   for (int n = 512; n <= 2048; n += 8) {
-    detail::CudaMemoryPlan m = detail::plan_fourier_cuda_memory({n, n, n}, {1, 1, 1}, opt);
+    cuda::DeviceMemoryPlan m = cuda::plan_fourier_memory({n, n, n}, {1, 1, 1}, opt);
     if (m.peak() + (std::size_t{64} << 20) <= free_bytes) best = n;
   }
-  detail::CudaMemoryPlan m = detail::plan_fourier_cuda_memory({best, best, best}, {1, 1, 1}, opt);
+  cuda::DeviceMemoryPlan m = cuda::plan_fourier_memory({best, best, best}, {1, 1, 1}, opt);
   std::fprintf(out,
                "\nLargest N^3 at pad 2 by the plan, %s (%s free): N = %d\n  volume %s, spectrum "
                "%s, forward work %s (columns in %d chunks), view %s, batch (%d views) %s, view "
@@ -530,11 +533,8 @@ void print_table(const std::vector<SizeResult>& rs, std::FILE* out) {
   row(
       "3D FFT ms", [](const SizeResult& r) { return r.fft3d; }, 1, "%.3f / %.3f");
   row(
-      "  (plain 3D plan) ms",
-      [](const SizeResult& r) {
-        return Stat{r.plain_fft3d, r.plain_fft3d};
-      },
-      1, "%.3f / %.3f");
+      "  (plain 3D plan) ms", [](const SizeResult& r) { return Stat::single(r.plain_fft3d); }, 1,
+      "%.3f / %.3f");
   row(
       "constructor (wall) ms", [](const SizeResult& r) { return r.ctor_wall; }, 1, "%.1f / %.1f");
   row(
@@ -562,23 +562,14 @@ void print_table(const std::vector<SizeResult>& rs, std::FILE* out) {
       "batch: per view (wall) us", [](const SizeResult& r) { return r.batch_per_view_wall; }, 1e3,
       "%.3f / %.3f");
   row(
-      "batch: slice/view us",
-      [](const SizeResult& r) {
-        return Stat{r.batch_slice, r.batch_slice};
-      },
-      1e3, "%.3f / %.3f");
+      "batch: slice/view us", [](const SizeResult& r) { return Stat::single(r.batch_slice); }, 1e3,
+      "%.3f / %.3f");
   row(
-      "batch: ifft/view us",
-      [](const SizeResult& r) {
-        return Stat{r.batch_ifft, r.batch_ifft};
-      },
-      1e3, "%.3f / %.3f");
+      "batch: ifft/view us", [](const SizeResult& r) { return Stat::single(r.batch_ifft); }, 1e3,
+      "%.3f / %.3f");
   row(
-      "batch: crop/view us",
-      [](const SizeResult& r) {
-        return Stat{r.batch_crop, r.batch_crop};
-      },
-      1e3, "%.3f / %.3f");
+      "batch: crop/view us", [](const SizeResult& r) { return Stat::single(r.batch_crop); }, 1e3,
+      "%.3f / %.3f");
   std::fprintf(out, "  %-26s", "batch: views/s (median)");
   for (const auto& r : rs) std::fprintf(out, " %21.0f", 1e3 / r.batch_per_view_wall.median);
   std::fprintf(out, "\n  %-26s", "batch: chunk / views");
@@ -627,9 +618,10 @@ std::string size_json(const SizeResult& r) {
      << ", \"batch_views\": " << r.batch_views << ", \"batch_count\": " << r.batch_count
      << ", \"batch_slice_ms_per_view\": " << r.batch_slice
      << ", \"batch_ifft_ms_per_view\": " << r.batch_ifft
-     << ", \"batch_crop_ms_per_view\": " << r.batch_crop << ", \"error\": " << r.error
-     << ", \"batch_error\": " << r.batch_error << ", " << json_stat("ray_ms", r.ray_ms)
-     << ", \"ray_error\": " << r.ray_error << ", \"peak_bytes\": " << r.mem.peak() << "}";
+     << ", \"batch_crop_ms_per_view\": " << r.batch_crop << ", \"error\": " << json_number(r.error)
+     << ", \"batch_error\": " << json_number(r.batch_error) << ", " << json_stat("ray_ms", r.ray_ms)
+     << ", \"ray_error\": " << json_number(r.ray_error) << ", \"peak_bytes\": " << r.mem.peak()
+     << "}";
   return os.str();
 }
 
@@ -686,14 +678,14 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "no CUDA device present\n");
     return 1;
   }
-  detail::CudaDeviceInfo info = detail::cuda_device_info();
+  cuda::DeviceInfo info = cuda::device_info();
   std::time_t now = std::time(nullptr);
   char date[64];
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
   std::printf("fvr_bench_cuda: %s, %d SMs, %s, L2 %.0f MB, driver %d, runtime %d, cuFFT %d; %s\n",
               info.name.c_str(), info.sms, gib(info.total_bytes).c_str(), info.l2_bytes / 1e6,
               info.driver_version, info.runtime_version, info.cufft_version, date);
-  double bw = detail::measure_copy_bandwidth(std::size_t{1} << 30);
+  double bw = bench::measure_copy_bandwidth(std::size_t{1} << 30);
   std::printf("device-to-device copy of 1 GiB: %.0f GB/s (read + write)\n", bw);
   std::fflush(stdout);
 
@@ -702,12 +694,13 @@ int run(int argc, char** argv) {
        << "\", \"copy_gbs\": " << bw << ",\n";
   {
     const std::size_t image = std::size_t{512} * 512 * sizeof(float);
-    detail::HostCopyTimes hc = detail::measure_host_copies(image);
-    std::printf("one 512^2 image to the host: pageable %.1f us, page-locked %.1f us, host memcpy "
-                "page-locked -> pageable %.1f us (wall medians); a std::vector's memory type %d, "
-                "page-locked by cudaHostGetFlags: %s\n",
-                hc.pageable_us, hc.pinned_us, hc.host_memcpy_us, hc.pageable_type,
-                hc.pageable_locked ? "yes" : "no");
+    bench::HostCopyTimes hc = bench::measure_host_copies(image);
+    std::printf(
+        "one 512^2 image to the host: pageable %.1f us, page-locked %.1f us, host memcpy "
+        "page-locked -> pageable %.1f us (wall medians); a std::vector's memory type %d, "
+        "page-locked by cudaHostGetFlags: %s\n",
+        hc.pageable_us, hc.pinned_us, hc.host_memcpy_us, hc.pageable_type,
+        hc.pageable_locked ? "yes" : "no");
     json << "  \"host_copy_512\": {\"pageable_us\": " << hc.pageable_us
          << ", \"pinned_us\": " << hc.pinned_us << ", \"host_memcpy_us\": " << hc.host_memcpy_us
          << "},\n";
@@ -716,7 +709,7 @@ int run(int argc, char** argv) {
   for (int n : sizes) {
     RenderOptions opt;
     opt.backend = Backend::cuda;
-    detail::CudaMemoryPlan m = detail::plan_fourier_cuda_memory({n, n, n}, {1, 1, 1}, opt);
+    cuda::DeviceMemoryPlan m = cuda::plan_fourier_memory({n, n, n}, {1, 1, 1}, opt);
     if (m.peak() > info.free_bytes) {
       std::printf("N=%d: needs %s, %s free: skipped\n", n, gib(m.peak()).c_str(),
                   gib(info.free_bytes).c_str());
@@ -747,7 +740,7 @@ int run(int argc, char** argv) {
         bench_orders(n, repeats, stdout, json);
     for (int n : {128, 256})
       if (std::find(sizes.begin(), sizes.end(), n) != sizes.end()) bench_chunks(n, stdout, json);
-    detail::CudaDeviceInfo info = detail::cuda_device_info();
+    cuda::DeviceInfo info = cuda::device_info();
     int here = largest_fitting(stdout, info.free_bytes, "on this device");
     // An 80 GB H100 has 81559 MiB; about 80500 MiB are free to a process after the CUDA
     // context (a conservative figure).
@@ -764,12 +757,13 @@ int run(int argc, char** argv) {
         // The renderer checks its plan against what an 80 GB card would have free.
         setenv("FVR_DEVICE_MEMORY_LIMIT", std::to_string(std::min(h100, info.free_bytes)).c_str(),
                1);
-        const std::size_t free_before = detail::cuda_device_info().free_bytes;
+        const std::size_t free_before = cuda::device_info().free_bytes;
         t0 = Clock::now();
-        detail::FourierCuda r(smp.volume, opt);
+        auto r_owner = cuda::make_fourier_renderer(smp.volume, opt);
+        auto& r = *r_owner;
         double ctor = wall_ms(t0);
         unsetenv("FVR_DEVICE_MEMORY_LIMIT");
-        const std::size_t held = free_before - detail::cuda_device_info().free_bytes;
+        const std::size_t held = free_before - cuda::device_info().free_bytes;
         double err = accuracy(r, smp.phantom);
         StageTimes t = r.times();
         std::printf(
@@ -780,17 +774,16 @@ int run(int argc, char** argv) {
             1e3 * r.last_view_device_ms(), err, gib(held).c_str(),
             gib(r.device_memory().render_peak()).c_str());
         json << "  \"largest_built\": {\"n\": " << best << ", \"fft3d_ms\": " << t.fft3d_ms
-             << ", \"prepare_ms\": " << t.prepare_ms << ", \"error\": " << err << "},\n";
+             << ", \"prepare_ms\": " << t.prepare_ms << ", \"error\": " << json_number(err)
+             << "},\n";
       } catch (const Error& e) {
         std::printf("  building N=%d failed: %s\n", best, e.what());
       }
     }
   }
   json << "  \"end\": true\n}\n";
-  if (!json_path.empty()) {
-    std::ofstream f(json_path);
-    f << json.str();
-  }
+  // Whole or not at all: a temporary beside the target, renamed when written.
+  if (!json_path.empty()) fvr::bench::write_file_staged(json_path, json.str());
   return 0;
 }
 

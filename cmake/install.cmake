@@ -41,6 +41,20 @@ install(FILES ${CMAKE_BINARY_DIR}/generated/fvrConfig.cmake
               ${CMAKE_BINARY_DIR}/generated/fvrConfigVersion.cmake cmake/fvrFFTW.cmake
         DESTINATION ${FVR_INSTALL_CMAKEDIR} COMPONENT dev)
 
+# scripts/gpu.sh: the GPU test binaries and the CUDA benchmark, installed (component gpu, not
+# part of a plain install) so that a prefix made here runs on a GPU machine without fvr's
+# dependencies; OPTIONAL: only those built are installed.
+option(FVR_INSTALL_GPU_TESTS "Install the GPU tests and the CUDA benchmark (component gpu)" OFF)
+if(FVR_INSTALL_GPU_TESTS)
+  foreach(_t test_cuda test_viewer_interop fvr_bench_cuda)
+    if(TARGET ${_t})
+      # As built (PROGRAMS: no RPATH rewriting; the run sets LD_LIBRARY_PATH).
+      install(PROGRAMS $<TARGET_FILE:${_t}> DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/fvr
+              COMPONENT gpu EXCLUDE_FROM_ALL OPTIONAL)
+    endif()
+  endforeach()
+endif()
+
 # ---- cpack -G DEB (from the build folder): fvr_<version>_<arch>.deb -------------------------
 set(CPACK_PACKAGE_NAME fvr)
 set(CPACK_PACKAGE_VENDOR "fvr")

@@ -38,9 +38,11 @@ endif()
 message(STATUS "fvr: Python module for ${Python3_EXECUTABLE} (${Python3_VERSION}), pybind11 ${pybind11_VERSION}")
 
 set(FVR_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/fvr)
+# Every file of python/src (bind.hpp lists the parts; scripts/gpu.sh compiles the same files).
+file(GLOB _fvr_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 # NO_EXTRAS: no link-time optimisation, which costs minutes on a 2-core CI machine; the
 # module's calls spend their time in the library, not in the bindings.
-pybind11_add_module(_fvr MODULE NO_EXTRAS src/module.cpp)
+pybind11_add_module(_fvr MODULE NO_EXTRAS ${_fvr_sources})
 target_include_directories(_fvr PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(_fvr SYSTEM PRIVATE ${FVR_DLPACK_INCLUDE_DIR})
 target_link_libraries(_fvr PRIVATE fvr)

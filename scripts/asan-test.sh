@@ -17,6 +17,8 @@ if ! command -v clang++ >/dev/null || ! echo 'int main(){}' |
 fi
 bash scripts/install-deps.sh
 mkdir -p build-fuzz
+# After scripts/fuzz.sh (CI), configuring again changes nothing it built (fuzz/itk_clang.cmake
+# rewrites its patched ITK header only when the text differs): only the tests compile here.
 cmake --preset asan >build-fuzz/configure-tests.log 2>&1 || { cat build-fuzz/configure-tests.log; exit 2; }
 cmake --build --preset asan -j"$(nproc)"
 build_s=$(( $(date +%s) - start ))

@@ -1,3 +1,9 @@
+# The front ends (src/cli, src/viewer, python/src, bench) include the public headers only, never
+# the library's internal ones: one line per offending #include. Needs no build, nor GoogleTest.
+add_test(NAME public_headers
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_public_headers.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(public_headers PROPERTIES LABELS unit TIMEOUT 60)
+
 find_package(GTest)
 if(NOT GTest_FOUND)
   message(STATUS "fvr: C++ tests left out (GoogleTest not found: libgtest-dev)")
@@ -23,6 +29,8 @@ endfunction()
 
 include(phantom.cmake)  # analytic phantoms
 include(threads.cmake)  # renderers made and destroyed from several threads (TSan: scripts/tsan.sh)
+# The benchmarks' shared helpers (bench/lib): the median, relative L2, JSON, staged output.
+fvr_test(test_bench_util LIBS fvr_benchlib SOURCES test_bench_util.cpp LABELS unit)
 # The other suites read and write files of every format; a build that leaves a format or the
 # fvr command out (FVR_WITH_<NAME>) runs the phantom, thread and consumer tests only.
 if(FVR_HAVE_ALL_FORMATS AND FVR_HAVE_CLI)

@@ -1,6 +1,8 @@
 #pragma once
 // Tolerances of the CUDA tests, with the reason for each value. The accuracy thresholds against
 // analytic projections are the CPU suite's (tolerances.hpp); these cover GPU-only comparisons.
+#include <cstddef>
+
 namespace fvr::test::tol {
 
 // Issue 3, item 1: CPU and GPU run the same fp32 slice math (common/slice_math.hpp). What may
@@ -24,7 +26,7 @@ constexpr double kCudaRaycastVsCpu = 1e-5;
 // ulps of each row sum; measured on the GPU: bench/GPU_NOTES.md run 7).
 constexpr double kCudaPairedVsPerTap = 1e-6;
 
-// The fp16 copy of the spectrum (FourierCudaTuning::half_spectrum) against fp32: each element
+// The fp16 copy of the spectrum (cuda::Tuning::half_spectrum) against fp32: each element
 // rounds by at most 2^-11 of itself (fp16 has an 11-bit significand; the power-of-two scale is
 // exact), independently, so an image's relative L2 stays below 2^-11 ~ 4.9e-4 unless the sum
 // cancels; 1e-3 is twice that, and the item 2 bound of issue 10 (1e-3 against the converged
@@ -32,5 +34,10 @@ constexpr double kCudaPairedVsPerTap = 1e-6;
 // rounding alone is 1e-7.
 constexpr double kCudaHalfVsFloat = 1e-3;
 constexpr double kCudaHalfMinDifference = 1e-5;
+
+// Device memory a renderer may hold beyond its plan (bytes): cudaMalloc rounds each of its ~15
+// buffers up to 2 MiB pages, and cuFFT's plans and the instantiated graphs keep a few MiB of
+// their own that no API reports in advance.
+constexpr std::size_t kCudaMemoryPlanSlack = std::size_t{64} << 20;
 
 }  // namespace fvr::test::tol

@@ -73,7 +73,8 @@ class BoxFilling : public ::testing::Test {
 
 TEST_F(BoxFilling, DefaultMatchesTheAnalyticProjections) {
   auto r = make_renderer(volume_, RenderOptions{});
-  const Worst w = worst_against(*r, accuracy_views(), [&](const Mat3& v) { return analytic(*r, v); });
+  const Worst w =
+      worst_against(*r, accuracy_views(), [&](const Mat3& v) { return analytic(*r, v); });
   std::printf("default (%s) vs analytic, box-filling Gaussians: worst %.2e (%s)\n",
               r->description().c_str(), w.error, w.view.c_str());
   EXPECT_LE(w.error, test::tol::kDefaultVsAnalyticGaussians) << w.view;
@@ -82,7 +83,8 @@ TEST_F(BoxFilling, DefaultMatchesTheAnalyticProjections) {
 TEST_F(BoxFilling, DefaultMatchesTheConvergedRender) {
   auto r = make_renderer(volume_, RenderOptions{});
   auto ref = make_renderer(volume_, converged_options());
-  const Worst w = worst_against(*r, accuracy_views(), [&](const Mat3& v) { return ref->render(v); });
+  const Worst w =
+      worst_against(*r, accuracy_views(), [&](const Mat3& v) { return ref->render(v); });
   std::printf("default vs converged (kb:8 pad 3), box-filling Gaussians: worst %.2e (%s)\n",
               w.error, w.view.c_str());
   EXPECT_LE(w.error, test::tol::kDefaultVsConverged) << w.view;
@@ -109,7 +111,8 @@ TEST_F(BoxFilling, TrilinearIsTheBoundedFastMode) {
   RenderOptions o;
   o.filter = {FilterKind::trilinear};
   auto r = make_renderer(volume_, o);
-  const Worst w = worst_against(*r, accuracy_views(), [&](const Mat3& v) { return analytic(*r, v); });
+  const Worst w =
+      worst_against(*r, accuracy_views(), [&](const Mat3& v) { return analytic(*r, v); });
   std::printf("trilinear vs analytic, box-filling Gaussians: worst %.2e (%s)\n", w.error,
               w.view.c_str());
   EXPECT_LE(w.error, test::tol::kTrilinearBoxFilling) << w.view;
@@ -135,8 +138,9 @@ TEST(BandEdge, HalfVoxelPixelsOfAnAxisViewEqualTheDirectSum) {
     bool compensate;
     double tol;
   };
-  const Mode modes[] = {{{FilterKind::kaiser_bessel, 8}, true, test::tol::kAxisAlignedKaiserBessel8},
-                        {{FilterKind::trilinear}, false, test::tol::kAxisAligned}};
+  const Mode modes[] = {
+      {{FilterKind::kaiser_bessel, 8}, true, test::tol::kAxisAlignedKaiserBessel8},
+      {{FilterKind::trilinear}, false, test::tol::kAxisAligned}};
   for (const Case& c : cases) {
     const Volume v = test::random_volume(c.dims, c.spacing, 9);
     const Mat3 r = rotation_for_axis(c.axis);
@@ -188,7 +192,8 @@ TEST(DefaultAccuracy, RealCtWithinOneThousandthOfTheConvergedRender) {
     const Volume v = read_volume(path);
     auto r = make_renderer(v, RenderOptions{});
     auto ref = make_renderer(v, converged_options());
-    const Worst w = worst_against(*r, accuracy_views(), [&](const Mat3& m) { return ref->render(m); });
+    const Worst w =
+        worst_against(*r, accuracy_views(), [&](const Mat3& m) { return ref->render(m); });
     std::printf("default vs converged, %s: worst %.2e (%s)\n", rel, w.error, w.view.c_str());
     EXPECT_LE(w.error, test::tol::kDefaultVsConverged) << rel << " " << w.view;
     ++tested;

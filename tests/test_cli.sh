@@ -76,6 +76,93 @@ v[21] = float("nan")
 open("in/nan.raw", "wb").write(struct.pack("<64f", *v))
 open("in/short.raw", "wb").write(b"\0" * 100)
 EOF
+# check.py: reads fvr's .mha (float32) and greyscale PNG outputs, for the checks of values below.
+cat >check.py <<'EOF'
+import math, struct, sys, zlib
+
+def read_mha(path):
+    """(dims, floats) of an uncompressed MET_FLOAT .mha written by fvr."""
+    d = open(path, "rb").read()
+    head, sep, data = d.partition(b"ElementDataFile = LOCAL\n")
+    if not sep:
+        sys.exit(path + ": no ElementDataFile = LOCAL")
+    fields = dict(l.split(" = ", 1) for l in head.decode().splitlines() if " = " in l)
+    if fields.get("ElementType") != "MET_FLOAT" or fields.get("CompressedData") != "False":
+        sys.exit(path + ": not uncompressed float32")
+    dims = [int(x) for x in fields["DimSize"].split()]
+    n = 1
+    for x in dims:
+        n *= x
+    if len(data) != 4 * n:
+        sys.exit(path + ": %d data bytes for DimSize %s" % (len(data), dims))
+    return dims, struct.unpack("<%df" % n, data)
+
+def read_png_gray(path):
+    """(width, height, bits, samples) of a greyscale PNG."""
+    d = open(path, "rb").read()
+    if d[:8] != b"\x89PNG\r\n\x1a\n":
+        sys.exit(path + ": not a PNG")
+    pos, idat = 8, b""
+    while pos < len(d):
+        n, kind = struct.unpack(">I4s", d[pos:pos + 8])
+        body = d[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, bits, colour = struct.unpack(">IIBB", body[:10])
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    if colour != 0:
+        sys.exit(path + ": not greyscale")
+    raw, bpp = zlib.decompress(idat), bits // 8
+    stride, prev, out = w * bpp, bytearray(w * bpp), []
+    for r in range(h):
+        f, line = raw[r * (stride + 1)], bytearray(raw[r * (stride + 1) + 1:(r + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - bpp] if i >= bpp else 0
+            b, c = prev[i], prev[i - bpp] if i >= bpp else 0
+            if f == 1: line[i] = (line[i] + a) & 255
+            elif f == 2: line[i] = (line[i] + b) & 255
+            elif f == 3: line[i] = (line[i] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        out += [int.from_bytes(line[i:i + bpp], "big") for i in range(0, stride, bpp)]
+        prev = line
+    return w, h, bits, out
+
+def close(a, b, tol):  # max |a - b| within tol * max |b|
+    top = max(abs(x) for x in b)
+    return max(abs(x - y) for x, y in zip(a, b)) <= tol * top and top > 0
+
+cmd = sys.argv[1]
+if cmd == "stack":  # stack STACK "W H N" REF_0 .. REF_N-1: DimSize, and slice i == render of view i
+    dims, data = read_mha(sys.argv[2])
+    if dims != [int(x) for x in sys.argv[3].split()]:
+        sys.exit("DimSize %s, expected %s" % (dims, sys.argv[3]))
+    per = dims[0] * dims[1]
+    for i, ref in enumerate(sys.argv[4:]):
+        rd, rv = read_mha(ref)
+        # The same ray sums, in a batch or alone: equal but for summation order (none today).
+        if rd != dims[:2] or not close(data[i * per:(i + 1) * per], rv, 1e-6):
+            sys.exit("slice %d differs from %s alone" % (i, ref))
+elif cmd == "transmission":  # transmission PNG MHA MU INVERT(0|1): --map scale:1 --bits 16
+    w, h, bits, q = read_png_gray(sys.argv[2])
+    dims, x = read_mha(sys.argv[3])
+    mu, invert = float(sys.argv[4]), sys.argv[5] == "1"
+    if [w, h] != dims or bits != 16:
+        sys.exit("PNG %dx%d %d-bit, image %s" % (w, h, bits, dims))
+    worst = 0
+    for got, v in zip(q, x):
+        y = min(1.0, max(0.0, math.exp(-mu * v)))
+        want = int((1.0 - y if invert else y) * 65535 + 0.5)
+        worst = max(worst, abs(got - want))
+    # One grey level: the two renders' float pixels may differ by FFTW's plan rounding (1e-6).
+    if worst > 1 or max(q) - min(q) < 20000:
+        sys.exit("worst pixel %d grey levels off; range %d .. %d" % (worst, min(q), max(q)))
+else:
+    sys.exit("unknown check " + cmd)
+EOF
 echo "not a volume" >in/volume.xyz
 mkdir -p in/no_dicom && echo "hello" >in/no_dicom/readme.txt
 printf '1 0 0\n0 2 0\n0 0 1\n' >in/skewed.txt
@@ -168,6 +255,19 @@ if expect_ok "pattern and 16 bits" "$FVR" render phantom:gaussians:32 --view 0,0
   else bad "{} pattern makes v000.png v001.png, 16-bit" "got: $(ls out | tr '\n' ' ') depth $depth"; fi
 fi
 
+# --exp and --invert do what they say: with --map scale:1 each 16-bit grey level is
+# round(65535 exp(-MU x)), or 65535 minus that, of the float render x of the same view.
+fresh_out
+if expect_ok "--exp, --invert" "$FVR" render in/p.nrrd --view 30,20 -q -o out/x.mha &&
+  expect_ok "--exp" "$FVR" render in/p.nrrd --view 30,20 --exp 0.1 --map scale:1 --bits 16 -q -o out/e.png &&
+  expect_ok "--exp --invert" "$FVR" render in/p.nrrd --view 30,20 --exp 0.1 --invert --map scale:1 \
+    --bits 16 -q -o out/ei.png; then
+  if python3 check.py transmission out/e.png out/x.mha 0.1 0 2>check.txt &&
+    python3 check.py transmission out/ei.png out/x.mha 0.1 1 2>check.txt; then
+    ok "--exp 0.1 is exp(-0.1 x), --invert is 1 minus it, per pixel"
+  else bad "--exp 0.1 is exp(-0.1 x), --invert is 1 minus it, per pixel" "$(head -c 300 check.txt)"; fi
+fi
+
 fresh_out
 if expect_ok "stack" "$FVR" render in/p.nrrd --turntable 3 -o out/s.nrrd; then
   if [ "$(ls out)" = "s.nrrd" ] && grep -aq "^sizes: 32 32 3" out/s.nrrd; then ok "stack of 3 views is one .nrrd"
@@ -180,11 +280,24 @@ if expect_ok "axis view of a phantom file" "$FVR" render in/p.nrrd --axis z -o o
   else bad "fvr render p.nrrd --axis z -o a.nrrd (2D image)" "$(grep -a '^sizes' out/a.nrrd)"; fi
 fi
 
+# Five views from four options: the stack holds 5 slices of 24 x 20, in the order given, each
+# the render of its view alone (ray sums: the same floats, batched or not).
 fresh_out
+mixed=(--world --method raycast --size 24x20 -q)
 if expect_ok "mixed views in order" "$FVR" render in/p.nrrd --axis -x --view=-30,10 --euler 10,20,30 \
-  --rotations in/two.txt --world --method raycast --size 24x20 -o out/m.mha -q; then
-  if [ -s out/m.mha ] && [ ! -s stdout.txt ]; then ok "raycast with --axis -x, --view, --euler, --rotations, --world, --size, -q"
-  else bad "raycast with mixed views" "no output or printed with -q"; fi
+  --rotations in/two.txt "${mixed[@]}" -o out/m.mha; then
+  head -1 in/two.txt >in/two_0.txt
+  sed -n 2p in/two.txt >in/two_1.txt
+  if [ ! -s stdout.txt ] &&
+    "$FVR" render in/p.nrrd --axis -x "${mixed[@]}" -o out/v0.mha &&
+    "$FVR" render in/p.nrrd --view=-30,10 "${mixed[@]}" -o out/v1.mha &&
+    "$FVR" render in/p.nrrd --euler 10,20,30 "${mixed[@]}" -o out/v2.mha &&
+    "$FVR" render in/p.nrrd --rotations in/two_0.txt "${mixed[@]}" -o out/v3.mha &&
+    "$FVR" render in/p.nrrd --rotations in/two_1.txt "${mixed[@]}" -o out/v4.mha &&
+    python3 check.py stack out/m.mha "24 20 5" out/v0.mha out/v1.mha out/v2.mha out/v3.mha \
+      out/v4.mha 2>check.txt; then
+    ok "raycast with --axis -x, --view, --euler, --rotations, --world, --size, -q: 5 slices in order"
+  else bad "raycast with mixed views" "printed with -q, or: $(head -c 300 check.txt 2>/dev/null)"; fi
 fi
 
 fresh_out
@@ -206,10 +319,13 @@ if expect_ok "info without input" "$FVR" info; then
   else bad "info without input: build info" "$(head -c 300 stdout.txt)"; fi
 fi
 
+# The validation error of the default filter (kb:5, pad 2) against the analytic projection
+# measures 4.1e-5 at 32^3 (any thread count); 2e-4 leaves a factor 5 for rounding and still
+# fails kb:4 (3.9e-4), trilinear (5.1e-3) and --no-compensation (4.2e-2, which 0.05 passed).
 fresh_out
 if expect_ok "bench" "$FVR" bench --sizes 32 --views 3 --repeats 1 --batch 4 --json out/b.json; then
   if python3 -m json.tool out/b.json >/dev/null &&
-    python3 -c "import json,sys; r=json.load(open('out/b.json'))['results'][0]; sys.exit(0 if r['validation']['rel_l2'] < 0.05 and r['per_view']['total_ms']['min'] > 0 else 1)"; then
+    python3 -c "import json,sys; r=json.load(open('out/b.json'))['results'][0]; sys.exit(0 if r['validation']['rel_l2'] < 2e-4 and r['per_view']['total_ms']['min'] > 0 else 1)"; then
     ok "bench writes valid JSON with a small validation error"
   else bad "bench writes valid JSON with a small validation error" "$(head -c 300 out/b.json)"; fi
 fi

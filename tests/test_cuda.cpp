@@ -12,7 +12,9 @@
 #include <vector>
 
 #include "cuda/cuda_renderers.hpp"
+#include "cuda_streams.hpp"
 #include "cuda_tolerances.hpp"
+#include "fvr/cuda.hpp"
 #include "fvr/error.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr/renderer.hpp"
@@ -177,7 +179,7 @@ TEST(CudaFourier, BatchesEqualSingleViews) {
   Volume v = test::gaussian_volume(dims, spacing);
   RenderOptions opt;
   opt.backend = Backend::cuda;
-  detail::FourierCudaTuning tuning;
+  cuda::Tuning tuning;
   tuning.batch_views = 16;  // 37 views: two full chunks and a short one
   detail::FourierCuda r(v, opt, tuning);
   std::vector<Mat3> views = turntable(37, 25);
@@ -193,13 +195,13 @@ TEST(CudaFourier, BatchesEqualSingleViews) {
   }
   std::printf("batch vs single views, worst of 37: %.2e\n", worst);
   // Into device memory: every element written (the buffer starts as NaN), same values.
-  detail::DeviceFloats d(views.size() * n);
+  cuda::DeviceBuffer d(views.size() * n);
   d.poison();
   r.render_device(views, d.data());
   std::vector<float> back(d.size());
   d.copy_to_host(back);
   EXPECT_EQ(test::rel_l2(back, stack.pixels), 0.0);
-  detail::DeviceFloats d1(n);
+  cuda::DeviceBuffer d1(n);
   d1.poison();
   r.render_device(std::span<const Mat3>(views.data() + 3, 1), d1.data());
   std::vector<float> one(n);
@@ -221,10 +223,10 @@ TEST(CudaFourier, HostCopyPathsAgree) {
   const Mat3 view = rotation_from_azimuth_elevation(30, 20);
   std::vector<float> expected;
   for (int bands : {0, 1, 3, 8}) {
-    detail::FourierCudaTuning t;
+    cuda::Tuning t;
     t.host_bands = bands;
     detail::FourierCuda r(v, opt, t);
-    detail::DeviceFloats d(41 * 37);
+    cuda::DeviceBuffer d(41 * 37);
     d.poison();
     r.render_device(std::span<const Mat3>(&view, 1), d.data());
     std::vector<float> dev(d.size());
@@ -249,8 +251,8 @@ TEST(CudaFourier, ForwardFftModesAgree) {
     RenderOptions opt;
     opt.backend = Backend::cuda;
     opt.centre = centre;
-    detail::FourierCudaTuning plain;
-    plain.prepare = detail::PrepareMode::plain_3d;
+    cuda::Tuning plain;
+    plain.prepare = cuda::PrepareMode::plain_3d;
     detail::FourierCuda ref(v, opt, plain);
     const std::vector<float> expected = render_views(ref, oblique_views());
     detail::FourierCuda r(v, opt);  // the default: skip_zeros
@@ -280,10 +282,10 @@ TEST(CudaFourier, BothSpectrumOrdersMatchTheCpu) {
       const std::vector<float> expected = render_views(*cpu, oblique_views());
       opt.backend = Backend::cuda;
       for (SpectrumOrder order : {SpectrumOrder::linear, SpectrumOrder::bricked})
-        for (detail::PrepareMode mode :
-             {detail::PrepareMode::plain_3d, detail::PrepareMode::skip_zeros}) {
+        for (cuda::PrepareMode mode :
+             {cuda::PrepareMode::plain_3d, cuda::PrepareMode::skip_zeros}) {
           opt.spectrum_order = order;
-          detail::FourierCudaTuning t;
+          cuda::Tuning t;
           t.prepare = mode;
           detail::FourierCuda r(v, opt, t);
           const bool bricked = order == SpectrumOrder::bricked;
@@ -325,15 +327,16 @@ TEST(CudaFourier, PairedLoadsEqualPerTapLoads) {
                                                        {FilterKind::kaiser_bessel, 8}}) {
       int bricked_pads = 0;
       for (double pad : {1.5, 2.0, 2.5, 3.0}) {
-        if (centre && pad < 2.0) continue;  // the corner centre needs pad 2 (the volume must
-                                            // lie within half the padded period of it)
+        if (centre && pad < 2.0)
+          continue;  // the corner centre needs pad 2 (the volume must
+                     // lie within half the padded period of it)
         RenderOptions opt;
         opt.backend = Backend::cuda;
         opt.filter = f;
         opt.pad = pad;
         opt.centre = centre;
         opt.spectrum_order = SpectrumOrder::bricked;
-        detail::FourierCudaTuning per_tap;
+        cuda::Tuning per_tap;
         per_tap.per_tap_loads = true;
         detail::FourierCuda ref(v, opt, per_tap);
         detail::FourierCuda paired(v, opt);
@@ -341,9 +344,9 @@ TEST(CudaFourier, PairedLoadsEqualPerTapLoads) {
         const bool bricked = paired.description().find("bricked") != std::string::npos;
         bricked_pads += bricked;
         const double e = test::rel_l2(render_views(paired, views), render_views(ref, views));
-        std::printf("paired vs per-tap loads, %s, pad %.1f, %s, %s: %.2e\n",
-                    filter_name(f).c_str(), pad, centre ? "off-centre" : "default centre",
-                    bricked ? "bricked" : "linear", e);
+        std::printf("paired vs per-tap loads, %s, pad %.1f, %s, %s: %.2e\n", filter_name(f).c_str(),
+                    pad, centre ? "off-centre" : "default centre", bricked ? "bricked" : "linear",
+                    e);
         if (bricked) {
           EXPECT_LE(e, test::tol::kCudaPairedVsPerTap) << filter_name(f) << " pad " << pad;
           // Mirrored rows are summed in the other order: some rounding must differ, else the
@@ -362,7 +365,9 @@ TEST(CudaFourier, PairedLoadsEqualPerTapLoads) {
 // hardest case for a relative rounding) and on a phantom against its analytic projection.
 TEST(CudaFourier, HalfSpectrumCloseToFloat) {
   FVR_REQUIRE_GPU();
-  const Dims3 dims = {48, 44, 40};  // the Gaussians need 4 sigma inside the box
+  // Bricks need a padded y divisible by 4 (pad 2 of 44 is 90, of 40 is 80); the Gaussians need
+  // 4 sigma inside the box.
+  const Dims3 dims = {48, 40, 44};
   const Vec3 spacing = {1.0, 1.2, 0.9};
   Volume noise = random_volume(dims, spacing, 12);
   Phantom ph = gaussian_phantom(dims, spacing);
@@ -370,14 +375,13 @@ TEST(CudaFourier, HalfSpectrumCloseToFloat) {
   std::vector<Mat3> views = oblique_views();
   views.push_back(rotation_x(0));
   views.push_back(rotation_from_azimuth_elevation(90, 0));
-  for (const FilterSpec& f : std::vector<FilterSpec>{{FilterKind::cubic},
-                                                     {FilterKind::kaiser_bessel, 5},
-                                                     {FilterKind::kaiser_bessel, 6}}) {
+  for (const FilterSpec& f : std::vector<FilterSpec>{
+           {FilterKind::cubic}, {FilterKind::kaiser_bessel, 5}, {FilterKind::kaiser_bessel, 6}}) {
     RenderOptions opt;
     opt.backend = Backend::cuda;
     opt.filter = f;
     opt.spectrum_order = SpectrumOrder::bricked;
-    detail::FourierCudaTuning half;
+    cuda::Tuning half;
     half.half_spectrum = true;
     for (const Volume* v : {&noise, &smooth}) {
       detail::FourierCuda ref(*v, opt);
@@ -475,13 +479,122 @@ TEST(CudaMemory, DeviceMemoryIsCheckedBeforeAllocating) {
   EXPECT_EQ(r->memory().total_bytes, f->device_memory().peak());
 }
 
-// A volume far beyond any GPU's memory is refused by the plan, before any allocation.
-TEST(CudaMemory, PlanOfAHugeVolumeExceedsTheDevice) {
+// The memory check before allocating relies on the plan: what a renderer holds on the device
+// must stay within it (plus the allocator's rounding and cuFFT's and the graphs' own state).
+TEST(CudaMemory, PlanBoundsWhatTheRendererHolds) {
   FVR_REQUIRE_GPU();
+  for (const Dims3& dims : {Dims3{96, 80, 72}, Dims3{161, 130, 97}}) {
+    Volume v = random_volume(dims, {1.0, 0.9, 1.3}, 8);
+    RenderOptions opt;
+    opt.backend = Backend::cuda;
+    opt.filter = {FilterKind::kaiser_bessel, 5};
+    const MemoryPlan plan = plan_memory(v.dims, v.spacing, opt);
+    const std::size_t free_before = cuda::device_info().free_bytes;
+    auto r = make_renderer(v, opt);
+    r->render(rotation_from_azimuth_elevation(20, 30));
+    const std::size_t free_after = cuda::device_info().free_bytes;
+    const std::size_t held = free_before > free_after ? free_before - free_after : 0;
+    std::printf("%s: plan %zu bytes, held %zu\n", r->description().c_str(), plan.total_bytes, held);
+    EXPECT_LE(held, plan.total_bytes + test::tol::kCudaMemoryPlanSlack) << r->description();
+    EXPECT_GE(held, plan.spectrum_bytes) << "the spectrum is not on the device?";
+    EXPECT_EQ(r->memory().total_bytes, plan.total_bytes);
+  }
+}
+
+TEST(CudaDeviceApi, DevicesPointersAndBadDevices) {
+  FVR_REQUIRE_GPU();
+  const int n = cuda::device_count();
+  ASSERT_GE(n, 1);
+  EXPECT_EQ(cuda::unusable_reason(0), "");
+  const cuda::DeviceInfo info = cuda::device_info(0);
+  EXPECT_EQ(info.index, 0);
+  EXPECT_FALSE(info.name.empty());
+  EXPECT_GT(info.total_bytes, 0u);
+  EXPECT_GT(cuda::available_memory(0), 0u);
+  EXPECT_NE(cuda::unusable_reason(n).find("no CUDA device " + std::to_string(n)), std::string::npos)
+      << cuda::unusable_reason(n);
+  EXPECT_THROW(cuda::device_info(n), DeviceError);
+
+  Volume v = random_volume({24, 20, 18}, {1, 1, 1}, 2);
   RenderOptions opt;
   opt.backend = Backend::cuda;
-  MemoryPlan m = plan_memory({4096, 4096, 4096}, {1, 1, 1}, opt);
-  EXPECT_GT(m.total_bytes, detail::cuda_device_info().total_bytes);
+  opt.device = n;  // one past the last device
+  try {
+    make_renderer(v, opt);
+    ADD_FAILURE() << "a renderer on a device that does not exist";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
+  }
+  opt.device = -1;
+  EXPECT_THROW(make_renderer(v, opt), ArgumentError);
+  opt.device = 0;
+
+  cuda::DeviceBuffer b(100);
+  EXPECT_EQ(b.device(), 0);
+  EXPECT_EQ(cuda::pointer_device(b.data()), 0);
+  std::vector<float> host(100);
+  EXPECT_EQ(cuda::pointer_device(host.data()), -1);
+  EXPECT_EQ(cuda::pointer_device(nullptr), -1);
+  for (Method method : {Method::fourier, Method::raycast}) {
+    opt.method = method;
+    auto r = make_renderer(v, opt);
+    const Mat3 view = identity3();
+    std::vector<float> img(static_cast<std::size_t>(r->detector().width) * r->detector().height);
+    EXPECT_THROW(r->render_device(std::span<const Mat3>(&view, 1), img.data()), ArgumentError);
+    EXPECT_THROW(r->render_device_async(std::span<const Mat3>(&view, 1), img.data(), 0),
+                 ArgumentError);
+    Mat3 bad = identity3();
+    bad[4] = 3;
+    cuda::DeviceBuffer d(2 * img.size());
+    const std::vector<Mat3> views = {identity3(), bad};
+    EXPECT_THROW(r->render_device_async(views, d.data(), 0), ArgumentError) << method_name(method);
+  }
+}
+
+// render_device_async waits for the work queued on the caller's stream before it (a spin, then
+// a NaN fill of the output), does not hold the host until that is done, and work queued on the
+// stream after it sees the images; the images equal render_device()'s.
+TEST(CudaDeviceApi, AsyncRenderIsOrderedOnTheCallersStream) {
+  FVR_REQUIRE_GPU();
+  Volume v = random_volume({40, 36, 30}, {1.0, 1.1, 0.8}, 4);
+  std::vector<Mat3> views = oblique_views();
+  views.push_back(rotation_x(0));
+  for (Method method : {Method::fourier, Method::raycast})
+    for (std::size_t count : {std::size_t{1}, views.size()}) {
+      RenderOptions opt;
+      opt.backend = Backend::cuda;
+      opt.method = method;
+      opt.filter = {FilterKind::kaiser_bessel, 5};
+      auto r = make_renderer(v, opt);
+      const std::size_t n = static_cast<std::size_t>(r->detector().width) * r->detector().height;
+      const std::span<const Mat3> vs(views.data(), count);
+      cuda::DeviceBuffer ref(count * n), out(count * n), copy(count * n);
+      r->render_device(vs, ref.data());
+      std::vector<float> want(count * n), got(count * n);
+      ref.copy_to_host(want);
+
+      test::TestStream s;
+      test::spin(s.get(), 300);
+      test::fill_nan(s.get(), out.data(), count * n);
+      r->render_device_async(vs, out.data(), s.get());
+      EXPECT_FALSE(s.idle()) << "render_device_async waited on the host for the caller's stream";
+      test::copy_device(s.get(), out.data(), copy.data(), count * n);
+      cuda::synchronize(s.get());
+      copy.copy_to_host(got);
+      EXPECT_EQ(test::rel_l2(got, want), 0.0)
+          << method_name(method) << ", " << count << " views: not ordered on the stream";
+      if (method == Method::fourier && count == 1) {
+        auto* f = dynamic_cast<cuda::FourierRenderer*>(r.get());
+        ASSERT_NE(f, nullptr);
+        EXPECT_GT(f->last_view_device_ms(), 0.0);
+      }
+      // The legacy default stream (0) orders with everything else.
+      out.poison();
+      r->render_device_async(vs, out.data(), 0);
+      cuda::synchronize(0);
+      out.copy_to_host(got);
+      EXPECT_EQ(test::rel_l2(got, want), 0.0) << method_name(method) << " on stream 0";
+    }
 }
 
 TEST(CudaFourier, BadInputsGetClearErrors) {
@@ -538,14 +651,14 @@ TEST(CudaSanitizer, SmallCase) {
   opt.backend = Backend::cuda;
   opt.filter = {FilterKind::kaiser_bessel, 6};
   opt.centre = Vec3{14.5, 15.2, 13.0};
-  detail::FourierCudaTuning tuning;
+  cuda::Tuning tuning;
   tuning.batch_views = 2;
   detail::FourierCuda r(v, opt, tuning);
   std::vector<Mat3> views = turntable(5, 15);
   ImageStack s = r.render_batch(views);
   Image one = r.render(views[1]);
   EXPECT_LE(test::rel_l2(view_of(s, 1), one.pixels), test::tol::kCudaBatchVsSingle);
-  tuning.prepare = detail::PrepareMode::plain_3d;
+  tuning.prepare = cuda::PrepareMode::plain_3d;
   opt.filter = {FilterKind::trilinear};
   detail::FourierCuda p(v, opt, tuning);
   RenderOptions cpu = opt;
@@ -556,9 +669,9 @@ TEST(CudaSanitizer, SmallCase) {
   opt.method = Method::raycast;
   cpu.method = Method::raycast;
   auto ray = make_renderer(v, opt);
-  EXPECT_LE(test::rel_l2(ray->render(views[0]).pixels,
-                         make_renderer(v, cpu)->render(views[0]).pixels),
-            test::tol::kCudaRaycastVsCpu);
+  EXPECT_LE(
+      test::rel_l2(ray->render(views[0]).pixels, make_renderer(v, cpu)->render(views[0]).pixels),
+      test::tol::kCudaRaycastVsCpu);
 }
 
 }  // namespace

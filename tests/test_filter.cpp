@@ -89,7 +89,7 @@ TEST(Filter, FloatKernelsMatchDoubleKernels) {
   for (FilterKind k : all_filter_kinds()) {
     FilterParams f = resolve_filter(FilterSpec{k}, 2.0);
     for (double t = -8; t <= 8; t += 0.0371) {
-      double d = math::kernel_weight_d(f, t);
+      double d = math::kernel_weight<double>(f.kind, f.width, f.beta, t);
       float s = math::kernel_weight(f.kind, f.width, f.beta, static_cast<float>(t));
       EXPECT_NEAR(s, d, 2e-6) << filter_name(FilterSpec{k}) << " t=" << t;
     }
@@ -103,7 +103,8 @@ TEST(Filter, TapsCoverTheSupport) {
       int j0 = math::first_tap(g, f.width);
       // No sample with non-zero weight lies outside [j0, j0 + taps).
       EXPECT_EQ(math::kernel_weight(f.kind, f.width, f.beta, g - static_cast<float>(j0 - 1)), 0.0f);
-      EXPECT_EQ(math::kernel_weight(f.kind, f.width, f.beta, g - static_cast<float>(j0 + f.taps)), 0.0f);
+      EXPECT_EQ(math::kernel_weight(f.kind, f.width, f.beta, g - static_cast<float>(j0 + f.taps)),
+                0.0f);
     }
   }
 }
@@ -112,8 +113,10 @@ TEST(Filter, TapsCoverTheSupport) {
 // integer-width filter gets a fit, within the fit's tolerance of the kernel's peak at any offset,
 // with the same first tap as first_tap(); non-integer widths get none (the direct path).
 TEST(Filter, TapPolynomialsMatchTheKernel) {
-  std::vector<FilterSpec> specs = {{FilterKind::nearest}, {FilterKind::trilinear},
-                                   {FilterKind::hamming_sinc}, {FilterKind::hamming_sinc, 7},
+  std::vector<FilterSpec> specs = {{FilterKind::nearest},
+                                   {FilterKind::trilinear},
+                                   {FilterKind::hamming_sinc},
+                                   {FilterKind::hamming_sinc, 7},
                                    {FilterKind::cubic}};
   for (double w : {2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 12.0, 16.0})
     specs.push_back({FilterKind::kaiser_bessel, w});
@@ -125,7 +128,7 @@ TEST(Filter, TapPolynomialsMatchTheKernel) {
       if (pad == 2.0) std::printf("%s: degree %d\n", filter_name(spec).c_str(), K.degree);
       double peak = 0;
       for (double t = -0.5 * f.width; t <= 0.5 * f.width; t += 1e-3)
-        peak = std::max(peak, math::kernel_weight_d(f, t));
+        peak = std::max(peak, math::kernel_weight<double>(f.kind, f.width, f.beta, t));
       double worst = 0;
       float w[math::kMaxKernelTaps];
       // Irregular offsets, and every integer and half-integer one: there a tap sits exactly on
@@ -139,7 +142,8 @@ TEST(Filter, TapPolynomialsMatchTheKernel) {
         const int j0 = math::kernel_polynomial_weights<0>(K, f.width, g, w);
         ASSERT_EQ(j0, math::first_tap(g, f.width)) << filter_name(spec) << " g=" << g;
         for (int t = 0; t < f.taps; ++t) {
-          const double ref = math::kernel_weight_d(f, static_cast<double>(g) - (j0 + t));
+          const double ref = math::kernel_weight<double>(f.kind, f.width, f.beta,
+                                                         static_cast<double>(g) - (j0 + t));
           worst = std::max(worst, std::fabs(w[t] - ref));
         }
       }
@@ -149,8 +153,8 @@ TEST(Filter, TapPolynomialsMatchTheKernel) {
           << filter_name(spec) << " pad " << pad << " degree " << K.degree;
     }
   }
-  EXPECT_EQ(math::make_kernel_polynomials(resolve_filter({FilterKind::kaiser_bessel, 5.5}, 2.0)).taps,
-            0);
+  EXPECT_EQ(
+      math::make_kernel_polynomials(resolve_filter({FilterKind::kaiser_bessel, 5.5}, 2.0)).taps, 0);
 }
 
 TEST(Filter, ParsingAndNames) {

@@ -79,8 +79,11 @@ TEST(FourierCpu, AxisAlignedViewsEqualTheDirectSum) {
       {{FilterKind::cubic}, false, test::tol::kAxisAligned},
       {{FilterKind::kaiser_bessel, 8}, true, test::tol::kAxisAlignedKaiserBessel8},
   };
-  struct Grid { Dims3 dims; Vec3 spacing; };
-  const std::vector<Grid> grids = {{{33, 33, 33}, {1, 1, 1}},      // odd
+  struct Grid {
+    Dims3 dims;
+    Vec3 spacing;
+  };
+  const std::vector<Grid> grids = {{{33, 33, 33}, {1, 1, 1}},         // odd
                                    {{32, 32, 16}, {0.5, 0.5, 1.0}}};  // anisotropic, equal extents
   for (const Grid& grid : grids) {
     Volume v = random_volume(grid.dims, grid.spacing, 7);
@@ -104,8 +107,8 @@ TEST(FourierCpu, AxisAlignedViewsEqualTheDirectSum) {
 
 const std::vector<Mat3>& oblique_views() {
   static const std::vector<Mat3> views = {
-      rotation_from_azimuth_elevation(30, 20),        rotation_from_azimuth_elevation(45, 35.264),
-      rotation_from_azimuth_elevation(73, -40, 15),   rotation_from_azimuth_elevation(151, 12, -30),
+      rotation_from_azimuth_elevation(30, 20), rotation_from_azimuth_elevation(45, 35.264),
+      rotation_from_azimuth_elevation(73, -40, 15), rotation_from_azimuth_elevation(151, 12, -30),
       rotation_from_euler_zyz(200, 63, 11)};
   return views;
 }
@@ -390,6 +393,44 @@ TEST(SliceLookup, BrickedOrderMatchesLinear) {
   check("kb:6", std::integral_constant<int, 6>{});
   check("sinc:7", std::integral_constant<int, 7>{});
   std::printf("tap polynomials vs direct weights: worst %.2e (values of order 1)\n", worst_poly);
+}
+
+// The placement both backends share (pad_math.hpp) against its definition, by brute force: padded
+// index x holds source index (x + origin) mod p where that is below n; the data runs are exactly
+// those x and the zero runs the others, each run inside the period.
+TEST(PadPlacement, IndicesAndRunsFollowTheWrapPlacement) {
+  for (int p : {2, 8, 30, 64})
+    for (int n = 1; n <= p; n += (n < 9 ? 1 : 7))
+      for (int origin = -p / 2; origin < n + p / 2; ++origin) {
+        const int o = math::origin_mod(origin, p);
+        ASSERT_EQ(o, ((origin % p) + p) % p);
+        std::vector<int> data(static_cast<std::size_t>(p), 0), zero(static_cast<std::size_t>(p), 0);
+        for (const math::PadRun& r : math::data_runs(n, o, p))
+          for (int x = r.begin; x < r.begin + r.count; ++x) {
+            ASSERT_TRUE(x >= 0 && x < p);
+            ++data[static_cast<std::size_t>(x)];
+          }
+        for (const math::PadRun& r : math::zero_runs(n, o, p))
+          for (int x = r.begin; x < r.begin + r.count; ++x) {
+            ASSERT_TRUE(x >= 0 && x < p);
+            ++zero[static_cast<std::size_t>(x)];
+          }
+        for (int x = 0; x < p; ++x) {
+          const int i = math::source_index(x, o, p);
+          ASSERT_EQ(i, ((x + origin) % p + p) % p) << "p " << p << " origin " << origin;
+          ASSERT_EQ(math::padded_index(i, o, p), x);
+          const bool holds = i < n;
+          EXPECT_EQ(data[static_cast<std::size_t>(x)], holds ? 1 : 0)
+              << "p " << p << " n " << n << " origin " << origin << " x " << x;
+          EXPECT_EQ(zero[static_cast<std::size_t>(x)], holds ? 0 : 1)
+              << "p " << p << " n " << n << " origin " << origin << " x " << x;
+        }
+      }
+  // The sign flips: (-1)^(x+y+z) on the product voxel * wx * wy * wz.
+  EXPECT_EQ(math::padded_row_factor(2.0f, 3.0f, 1, 2), -6.0f);
+  EXPECT_EQ(math::padded_row_factor(2.0f, 3.0f, 3, 5), 6.0f);
+  EXPECT_EQ(math::padded_value(5.0f, 0.5f, -6.0f, 7), 15.0f);
+  EXPECT_EQ(math::padded_value(5.0f, 0.5f, -6.0f, 4), -15.0f);
 }
 
 TEST(FourierCpu, BadInputsGetClearErrors) {

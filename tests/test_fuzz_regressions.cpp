@@ -34,7 +34,7 @@ constexpr int kTimeoutS = 20;
 
 // How one input ended.
 struct Outcome {
-  std::string problem;  // "" when the entry ended normally, else what went wrong
+  std::string problem;   // "" when the entry ended normally, else what went wrong
   bool refused = false;  // it ended with an fvr::Error (fvr::fuzz::last_refusal)
   std::string message;   // that error's message
 };
@@ -180,7 +180,9 @@ void replay(const char* target, Entry entry) {
     const std::string name = f.filename().string();
     const Outcome o = run_isolated(entry, bytes);
     std::cout << "  " << target << "/" << name << ": "
-              << (!o.problem.empty() ? o.problem : o.refused ? "refused: " + o.message : "accepted")
+              << (!o.problem.empty() ? o.problem
+                  : o.refused        ? "refused: " + o.message
+                                     : "accepted")
               << "\n";
     if (!o.problem.empty()) {
       ADD_FAILURE() << target << "/" << name << ": " << o.problem;

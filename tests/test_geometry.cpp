@@ -30,7 +30,8 @@ TEST(Geometry, AxisViewsFollowTheDocumentedConvention) {
   Mat3 mz = rotation_for_axis("-z");
   EXPECT_EQ(column(mz, 0), (Vec3{-1, 0, 0}));
   EXPECT_EQ(column(mz, 2), (Vec3{0, 0, -1}));
-  for (const char* a : {"x", "y", "z", "-x", "-y", "-z"}) EXPECT_NO_THROW(validate_rotation(rotation_for_axis(a)));
+  for (const char* a : {"x", "y", "z", "-x", "-y", "-z"})
+    EXPECT_NO_THROW(validate_rotation(rotation_for_axis(a)));
   EXPECT_THROW(rotation_for_axis("w"), Error);
 }
 

@@ -126,14 +126,17 @@ RC=$FILE refuse "FIFO" 5 "not a regular file" "$FVR" info in/fifo.nrrd
 rm -f in/fifo.nrrd
 mkdir -p in/sub
 printf 'ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = ../outside.raw\n' >in/sub/ext.mhd
-head -c 64 /dev/zero >in/outside.raw
+python3 -c "import sys; sys.stdout.buffer.write(bytes(range(64)))" >in/outside.raw  # voxels 0 .. 63
 RC=$FILE refuse "data file outside the header's folder" 5 "outside" "$FVR" info in/sub/ext.mhd
 printf 'ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = /etc/passwd\n' >in/sub/passwd.mhd
 RC=$FILE refuse "data file /etc/passwd" 5 "outside" "$FVR" render in/sub/passwd.mhd -q -o out/x.nrrd
-if timeout 10 "$FVR" info in/sub/ext.mhd --allow-external-data >stdout.txt 2>stderr.txt; then
-  ok "--allow-external-data reads it"
+# Read, not just accepted: the values are those of the outside file.
+if timeout 10 "$FVR" info in/sub/ext.mhd --allow-external-data >stdout.txt 2>stderr.txt &&
+  grep -q "^dims: *4 x 4 x 4 voxels" stdout.txt && grep -q "^values: *min 0, max 63, mean 31.5$" stdout.txt &&
+  grep -q "^files: *2 (header and data)" stdout.txt && [ ! -s stderr.txt ]; then
+  ok "--allow-external-data reads it (4 x 4 x 4, values 0 .. 63)"
 else
-  bad "--allow-external-data reads it" "$(head -c 300 stderr.txt)"
+  bad "--allow-external-data reads it" "$(head -c 300 stderr.txt) $(grep -E '^(dims|values|files):' stdout.txt | tr '\n' ' ')"
 fi
 
 # ---- DICOM series with a duplicated or a missing slice ------------------------------------------------
@@ -148,10 +151,14 @@ if [ -n "$DATA" ] && [ -d "$DICOM" ]; then
   rm "in/gap/$(ls in/gap | sed -n 20p)"
   RC=$FORMAT refuse "DICOM series with a duplicated slice" 20 "same position|duplicat" "$FVR" info in/dup
   RC=$FORMAT refuse "DICOM series with a missing slice" 20 "uneven|missing" "$FVR" render in/gap -q -o out/x.nrrd
-  if timeout 20 "$FVR" info "$DICOM" >stdout.txt 2>stderr.txt; then
-    ok "the intact DICOM series reads"
+  # Every slice read, in one volume: as many planes and files as the folder has .dcm files.
+  n=$(ls "$DICOM"/*.dcm | wc -l)
+  if timeout 20 "$FVR" info "$DICOM" >stdout.txt 2>stderr.txt &&
+    grep -q "^format: *DICOM$" stdout.txt && grep -qE "^dims: *[0-9]+ x [0-9]+ x $n voxels" stdout.txt &&
+    grep -q "^files: *$n (header and data)" stdout.txt && [ ! -s stderr.txt ]; then
+    ok "the intact DICOM series reads ($n slices)"
   else
-    bad "the intact DICOM series reads" "$(head -c 300 stderr.txt)"
+    bad "the intact DICOM series reads" "$(head -c 300 stderr.txt) $(grep -E '^(format|dims|files):' stdout.txt | tr '\n' ' ')"
   fi
   rm -rf in/dup in/gap
 else
@@ -186,22 +193,34 @@ RC=$ARGUMENT refuse "--read-timeout -1" 5 "timeout" "$FVR" render in/wide.nrrd -
 
 # ---- outputs stay whole ----------------------------------------------------------------------------------
 # A turntable killed while it writes its PNGs leaves nothing: the set is staged and moved as one,
-# and SIGTERM removes the staging folder.
+# and SIGTERM removes the staging folder, then ends fvr by the signal (exit status 128 + 15).
+# The signal is sent once the staging folder holds some PNGs but not all: writing the 4000
+# takes seconds (3 s for 3000 on the development machine), after seconds of rendering.
 rm -rf out
 mkdir out
-"$FVR" render phantom:gaussians:48 --turntable 3000 --size 96 -q -o out/t.png >/dev/null 2>&1 &
+"$FVR" render phantom:gaussians:48 --turntable 4000 --size 96 -q -o out/t.png >/dev/null 2>&1 &
 pid=$!
-for _ in $(seq 1 2000); do
-  ls -A out | grep -q '\.tmp-' && break
+staged=0
+for _ in $(seq 1 3000); do
+  stage=$(ls -A out | grep '\.tmp-' | head -1)
+  if [ -n "$stage" ]; then
+    staged=$(ls -A "out/$stage" 2>/dev/null | grep -c '\.png$')
+    [ "$staged" -gt 0 ] && break
+  fi
+  kill -0 "$pid" 2>/dev/null || break
   sleep 0.01
 done
-sleep 0.2
 kill -TERM "$pid" 2>/dev/null
 wait "$pid" 2>/dev/null
-if [ -n "$(ls -A out)" ]; then
+rc=$?
+if [ "$staged" -eq 0 ] || [ "$staged" -ge 4000 ]; then
+  bad "SIGTERM during a PNG series" "not killed while writing: $staged of 4000 PNGs staged (exit code $rc)"
+elif [ $rc -ne 143 ]; then
+  bad "SIGTERM during a PNG series" "exit code $rc, expected 143 (SIGTERM)"
+elif [ -n "$(ls -A out)" ]; then
   bad "SIGTERM during a PNG series" "left: $(ls -A out | head -5 | tr '\n' ' ')"
 else
-  ok "SIGTERM during a PNG series leaves nothing"
+  ok "SIGTERM during a PNG series (killed with $staged of 4000 staged): exit 143, nothing left"
 fi
 
 # Two renders of one series at once: the folder holds one whole set, never a mixture. The files

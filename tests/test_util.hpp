@@ -36,7 +36,8 @@ inline Volume gaussian_volume(const Dims3& dims, const Vec3& spacing) {
 
 // The rotation centre as analytic_projection() takes it: the physical offset of `centre`
 // (voxel index) from the default centre; zero for none.
-inline Vec3 centre_offset(const Dims3& dims, const Vec3& spacing, const std::optional<Vec3>& centre) {
+inline Vec3 centre_offset(const Dims3& dims, const Vec3& spacing,
+                          const std::optional<Vec3>& centre) {
   Vec3 out{0, 0, 0};
   if (!centre) return out;
   const Vec3 def = default_centre_index(dims);
@@ -80,12 +81,12 @@ inline std::string data_dir() {
 }
 
 /// Path of a file in the data folder; skips the calling test with a message when absent.
-#define FVR_REQUIRE_DATA(var, relative)                                                   \
-  std::string var;                                                                        \
-  do {                                                                                    \
-    std::string dir_ = ::fvr::test::data_dir();                                           \
+#define FVR_REQUIRE_DATA(var, relative)                                                  \
+  std::string var;                                                                       \
+  do {                                                                                   \
+    std::string dir_ = ::fvr::test::data_dir();                                          \
     var = dir_.empty() ? std::string() : dir_ + "/" + (relative);                        \
-    if (dir_.empty() || !std::filesystem::exists(var))                                    \
+    if (dir_.empty() || !std::filesystem::exists(var))                                   \
       GTEST_SKIP() << "real volume " << (relative) << " not found (shared data absent)"; \
   } while (0)
 

@@ -63,7 +63,8 @@ TEST(Arcball, RotationBetweenTakesAToB) {
 TEST(Arcball, DocumentedDragsAreRenderViews) {
   for (double theta : {10.0, 30.0, 60.0}) {
     const double d = 300 * std::sin(theta * M_PI / 180);
-    const Mat3 right = fvr::viewer::arcball_drag(fvr::identity3(), 400, 300, 400 + d, 300, 800, 600);
+    const Mat3 right =
+        fvr::viewer::arcball_drag(fvr::identity3(), 400, 300, 400 + d, 300, 800, 600);
     EXPECT_LT(max_diff(right, fvr::rotation_from_azimuth_elevation(theta, 0)), 1e-9) << theta;
     const Mat3 down = fvr::viewer::arcball_drag(fvr::identity3(), 400, 300, 400, 300 + d, 800, 600);
     EXPECT_LT(max_diff(down, fvr::rotation_from_azimuth_elevation(0, -theta)), 1e-9) << theta;

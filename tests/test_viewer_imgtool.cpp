@@ -60,8 +60,8 @@ int main(int argc, char** argv) {
       differ += d > 0;
       lit += b.px[i] > 0;
     }
-    std::printf("%s vs %s: max diff %d, %ld of %zu pixels differ, %ld non-zero\n", argv[2],
-                argv[3], worst, differ, a.px.size(), lit);
+    std::printf("%s vs %s: max diff %d, %ld of %zu pixels differ, %ld non-zero\n", argv[2], argv[3],
+                worst, differ, a.px.size(), lit);
     // An all-black reference would make the comparison empty.
     return worst <= tol && lit > 0 ? 0 : 1;
   }

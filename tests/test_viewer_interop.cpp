@@ -9,8 +9,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "cuda/cuda_renderers.hpp"
 #include "cuda_tolerances.hpp"
+#include "fvr/cuda.hpp"
 #include "fvr/image.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr/renderer.hpp"
@@ -93,7 +93,7 @@ TEST(ViewerInterop, FramesMatchAndDisplayTime) {
   // Display time added to a view: (interop render + PBO -> texture + mapping, synchronised)
   // less the render alone into device memory (render_device returns once the image is there).
   const int reps = 200;
-  fvr::detail::DeviceFloats d_img(static_cast<std::size_t>(size) * size);
+  fvr::cuda::DeviceBuffer d_img(static_cast<std::size_t>(size) * size);
   std::vector<double> t_render, t_interop, t_host;
   std::vector<float> host(static_cast<std::size_t>(size) * size);
   for (int i = 0; i < reps + 10; ++i) {
@@ -122,8 +122,8 @@ TEST(ViewerInterop, FramesMatchAndDisplayTime) {
       "  render_device alone:                 %8.1f us\n"
       "  interop render + copy + map (synced): %8.1f us  -> display adds %.1f us\n"
       "  host path (render + upload + map):    %8.1f us  -> display adds %.1f us\n",
-      n, gpu->description().c_str(), reps, render_us, interop_us, interop_us - render_us,
-      host_us, host_us - render_us);
+      n, gpu->description().c_str(), reps, render_us, interop_us, interop_us - render_us, host_us,
+      host_us - render_us);
   RecordProperty("display_added_us", std::to_string(interop_us - render_us));
 }
 

@@ -69,4 +69,15 @@ class DeviceError : public Error {
   using Error::Error;
 };
 
+/// Any text as one line: runs of white space (newlines included) become one space, and both
+/// ends are trimmed. For passing on a message that did not come from fvr.
+std::string one_line_message(const std::string& text);
+
+/// The message of another library (ITK, NrrdIO, GDCM, the C++ runtime) made fit for fvr's
+/// one-line errors: one line, without source file paths and line numbers, object addresses or
+/// "itk::ERROR: Class(0x...)" prefixes; a failed assert() reduced to its expression, NrrdIO's
+/// chain of complaints to its last link; at most 300 characters. fvr's readers pass such
+/// messages on this way; a front end that catches a foreign exception can do the same.
+std::string clean_library_message(const std::string& text);
+
 }  // namespace fvr

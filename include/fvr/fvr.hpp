@@ -8,5 +8,6 @@
 #include "fvr/io.hpp"
 #include "fvr/phantom.hpp"
 #include "fvr/renderer.hpp"
+#include "fvr/system.hpp"
 #include "fvr/types.hpp"
 #include "fvr/volume.hpp"

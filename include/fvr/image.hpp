@@ -26,9 +26,9 @@ struct ImageStack {
 
 /// Intensity mapping from line integrals to [0, 1] display values.
 enum class MapMode {
-  scale,        ///< the seed's factor: y = clamp(scale * x)
-  window,       ///< window/level: y = clamp((x - (level - window/2)) / window)
-  percentile,   ///< automatic range: [p_low, p_high] percentiles of the image map to [0, 1]
+  scale,       ///< the seed's factor: y = clamp(scale * x)
+  window,      ///< window/level: y = clamp((x - (level - window/2)) / window)
+  percentile,  ///< automatic range: [p_low, p_high] percentiles of the image map to [0, 1]
 };
 
 struct IntensityMap {

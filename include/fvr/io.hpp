@@ -143,6 +143,30 @@ class OutputSet {
   Impl* impl_;
 };
 
+/// One output file written the way fvr's writers write theirs, for a writer of another format
+/// (the viewer's GIF and MP4 files, say): an OutputSet of one target. The constructor checks
+/// that `target` can be created (check_writable) and makes a hidden staging folder beside it;
+/// the writer writes path(); commit() checks the result against the inputs
+/// (check_output_not_input) and renames it into place. Files the writer adds beside path() (a
+/// detached data file) move too, the target last. Destruction without commit() removes what
+/// was staged, so a failure leaves no partial file and an earlier file at `target` as it was.
+///
+///   fvr::StagedOutput out("movie.gif");
+///   write_gif_frames(out.path());  // may throw: no movie.gif appears
+///   out.commit();
+class StagedOutput {
+ public:
+  explicit StagedOutput(const std::string& target) : set_({target}) {}
+  /// Where to write the file (in the staging folder, with the target's file name).
+  std::string path() const { return set_.path(0); }
+  /// Moves the written file into place; throws fvr::FileError if there is none or it would
+  /// replace an input.
+  void commit() { set_.commit(); }
+
+ private:
+  OutputSet set_;
+};
+
 /// Removes every staging folder of this process that is not committed yet. Safe to call from a
 /// thread that handles SIGINT/SIGTERM (it takes no lock that a writer holds for long); the
 /// process should exit right after.

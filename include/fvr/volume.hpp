@@ -18,9 +18,9 @@ namespace fvr {
 /// grid_rotation_from_world()).
 struct Volume {
   Dims3 dims{0, 0, 0};
-  Vec3 spacing{1.0, 1.0, 1.0};     ///< physical size of a voxel along x, y, z (e.g. mm)
-  Vec3 origin{0.0, 0.0, 0.0};      ///< physical position of voxel (0, 0, 0), from the header
-  Mat3 direction = identity3();    ///< header direction cosines (columns = grid axes in world)
+  Vec3 spacing{1.0, 1.0, 1.0};   ///< physical size of a voxel along x, y, z (e.g. mm)
+  Vec3 origin{0.0, 0.0, 0.0};    ///< physical position of voxel (0, 0, 0), from the header
+  Mat3 direction = identity3();  ///< header direction cosines (columns = grid axes in world)
   std::vector<float> data;
 
   std::size_t voxel_count() const {

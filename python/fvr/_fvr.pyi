@@ -1,4 +1,4 @@
-"""Type stubs of fvr._fvr, the compiled core of the fvr package (python/src/module.cpp).
+"""Type stubs of fvr._fvr, the compiled core of the fvr package (python/src).
 
 Kept in sync with the module by python/tests/test_api.py::test_stub_names_match_module.
 
@@ -58,6 +58,10 @@ class DeviceError(Error, RuntimeError):
 
 def build_info() -> str:
     """What was compiled in (FFTW, ITK, CUDA, ...) and what devices are present."""
+
+def cuda_device_count() -> int:
+    """How many CUDA devices there are (0 without the CUDA backend, a driver or a GPU);
+    Renderer(..., backend='cuda', device=i) renders on device i."""
 
 def backend_available(backend: str) -> bool:
     """Whether backend ('cpu' or 'cuda') was compiled in and a device for it is present."""
@@ -273,6 +277,7 @@ class Renderer:
     size: detector pixels, an integer or (width, height); pixel: pixel size du or (du, dv);
     centre: rotation centre in continuous voxel indices (x, y, z). Defaults as geometry.hpp.
     threads: CPU threads (0: all cores).
+    device: the CUDA device index (backend 'cuda'; cuda_device_count() says how many).
     """
 
     def __init__(
@@ -292,16 +297,26 @@ class Renderer:
         ray_step: float = 0.5,
         threads: int = 0,
         spectrum_order: str = "automatic",
+        device: int = 0,
     ) -> None: ...
     def render(
-        self, rotations: _Rotations, *, out: Any = None, device: Optional[str] = None
+        self,
+        rotations: _Rotations,
+        *,
+        out: Any = None,
+        device: Optional[str] = None,
+        stream: Any = None,
     ) -> Any:
         """One rotation (3, 3) -> (H, W) float32; a batch (B, 3, 3) -> (B, H, W) float32.
 
         out: a C-contiguous float32 NumPy array of that shape, or (CUDA backend) a CUDA array with
-        __cuda_array_interface__ (PyTorch, CuPy); written in place and returned. Its stream entry
-        is waited on before writing. device='cuda' (CUDA backend) returns a DeviceArray instead of
-        a NumPy array. Every view is validated before any work: no partial output on error."""
+        __cuda_array_interface__ (PyTorch, CuPy) of the renderer's device; written in place and
+        returned. stream (with a CUDA out): an int cudaStream_t or a PyTorch / CuPy stream; the
+        views are queued there after the work already queued and render() returns without
+        waiting. Without stream=, the stream entry of out's interface is used the same way where
+        there is one, else the images are complete on return. device='cuda' (CUDA backend)
+        returns a DeviceArray (complete on return) instead of a NumPy array. Every view is
+        validated before any work: no partial output on error."""
     def _bench_cpp_loop(self, rotation: _Rotations, n: int) -> float:
         """Seconds for n calls of the C++ render of one view, timed in C++ (for benchmarks)."""
     @property

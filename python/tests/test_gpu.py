@@ -167,3 +167,46 @@ def test_device_memory_is_returned(pair):
     free1 = torch.cuda.mem_get_info()[0]
     # 600 arrays of ~150 KB each: a leak of every one would be ~90 MB.
     assert free0 - free1 < 32 << 20
+
+
+def test_stream_ordering_torch(pair):
+    """render(out=t, stream=s) is queued on s after what is there (a long matmul chain, then a
+    NaN fill of t) without waiting on the host, and later work on s sees the images."""
+    torch = _torch()
+    gpu, _, ref = pair
+    s = torch.cuda.Stream()
+    out = torch.empty((len(VIEWS),) + gpu.shape, device="cuda", dtype=torch.float32)
+    a = torch.randn(2048, 2048, device="cuda")
+    with torch.cuda.stream(s):
+        for _ in range(20):
+            a = a @ a / 50.0  # keeps s busy for a while
+        out.fill_(float("nan"))
+        gpu.render(VIEWS, out=out, stream=s)
+        copy = out.clone()  # queued on s: after the views
+    s.synchronize()
+    got = copy.cpu().numpy()
+    for i in range(len(VIEWS)):
+        assert rel_l2(got[i], ref[i]) < GPU_VS_CPU
+    # A CuPy-style object (.ptr) and a plain int are streams too.
+    class Ptr:
+        ptr = s.cuda_stream
+    gpu.render(VIEWS, out=out, stream=Ptr())
+    gpu.render(VIEWS, out=out, stream=s.cuda_stream)
+    s.synchronize()
+    assert rel_l2(out.cpu().numpy()[0], ref[0]) < GPU_VS_CPU
+    with pytest.raises(fvr.ArgumentError, match="stream"):
+        gpu.render(VIEWS, device="cuda", stream=s)
+    with pytest.raises(fvr.ArgumentError, match="stream"):
+        gpu.render(VIEWS, out=out, stream="fast")
+
+
+def test_devices(volume):
+    n = fvr.cuda_device_count()
+    assert n >= 1
+    r = fvr.Renderer(volume, backend="cuda", device=n - 1)
+    d = r.render(VIEWS[0], device="cuda")
+    assert d.__dlpack_device__() == (2, n - 1)
+    with pytest.raises(fvr.DeviceError, match="no CUDA device"):
+        fvr.Renderer(volume, backend="cuda", device=n)
+    with pytest.raises(fvr.ArgumentError, match="device"):
+        fvr.Renderer(volume, backend="cuda", device=-1)

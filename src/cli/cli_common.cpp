@@ -7,9 +7,9 @@
 #include <limits>
 #include <sstream>
 
-#include "common/sysmem.hpp"
 #include "fvr/error.hpp"
 #include "fvr/filter.hpp"
+#include "fvr/system.hpp"
 
 namespace fvr::cli {
 
@@ -70,7 +70,7 @@ void require_fits(const Dims3& dims, const Vec3& spacing, const RenderOptions* o
     need = add_sat(need, plan_memory(dims, spacing, *opt).total_bytes);
     suffix = " with the " + method_name(opt->method) + " renderer";
   }
-  detail::require_host_memory(need, what + " (" + dims_text(dims) + ")" + suffix);
+  require_host_memory(need, what + " (" + dims_text(dims) + ")" + suffix);
 }
 
 }  // namespace
@@ -300,6 +300,10 @@ void add_renderer_options(CLI::App& app, RendererArgs& a) {
       ->type_name("N")
       ->capture_default_str()
       ->group(g);
+  app.add_option("--device", a.device, "cuda: the CUDA device index (fvr info lists them)")
+      ->type_name("N")
+      ->capture_default_str()
+      ->group(g);
 }
 
 RenderOptions make_render_options(const RendererArgs& a) {
@@ -311,6 +315,7 @@ RenderOptions make_render_options(const RendererArgs& a) {
   o.compensate = !a.no_compensation;
   o.full_period = a.full_period;
   o.spectrum_order = parse_spectrum_order(a.spectrum_order);
+  o.device = a.device;  // validate() bounds it; make_renderer() says where it does not exist
   if (!a.size.empty()) {
     std::vector<std::int64_t> s = parse_integers(a.size, "--size", 1, 2, true);
     for (std::int64_t v : s)  // 0 would mean the default; the bound comes before the cast
@@ -360,17 +365,6 @@ std::string fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
-}
-
-std::string cpu_model() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.rfind("model name", 0) == 0) {
-      if (auto c = line.find(':'); c != std::string::npos) return trim(line.substr(c + 1));
-    }
-  }
-  return "unknown CPU";
 }
 
 }  // namespace fvr::cli

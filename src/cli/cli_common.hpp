@@ -101,10 +101,11 @@ struct RendererArgs {
   std::string size, pixel, centre;
   double step = 0.5;
   int threads = 0;
+  int device = 0;  // CUDA device index
 };
 
 /// Adds --method --backend --filter --pad --no-compensation --full-period --size --pixel
-/// --centre --step --threads in the group "Renderer".
+/// --centre --step --threads --device --spectrum-order in the group "Renderer".
 void add_renderer_options(CLI::App& app, RendererArgs& args);
 
 /// Turns the options into RenderOptions, validating what can be checked without a volume.
@@ -118,8 +119,5 @@ std::size_t float_bytes(std::size_t n);
 std::string dims_text(const Dims3& d);  ///< "64 x 64 x 93"
 std::string vec_text(const Vec3& v);    ///< "1, 1, 1.5"
 std::string fixed(double v, int digits);
-
-/// "model name" of the first CPU in /proc/cpuinfo, or "unknown CPU".
-std::string cpu_model();
 
 }  // namespace fvr::cli

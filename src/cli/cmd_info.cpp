@@ -6,9 +6,9 @@
 #include <sstream>
 
 #include "cli/cli_common.hpp"
-#include "common/sysmem.hpp"
 #include "fvr/error.hpp"
 #include "fvr/geometry.hpp"
+#include "fvr/system.hpp"
 
 namespace fvr::cli {
 
@@ -81,7 +81,6 @@ void print_volume(std::ostream& os, const LoadedInput& in, const RenderOptions& 
   os << "memory (" << method_name(opt.method) << "/" << backend_name(opt.backend);
   if (opt.method == Method::fourier) os << ", " << filter_name(opt.filter) << ", pad " << opt.pad;
   os << (opt.backend == Backend::cuda ? ", device memory" : "") << "):\n";
-  using detail::format_bytes;
   if (opt.method == Method::fourier) {
     print_row(os, "padded grid", dims_text(m.padded), 2);
     print_row(os, "image FFT", std::to_string(m.fft_width) + " x " + std::to_string(m.fft_height),
@@ -94,7 +93,7 @@ void print_volume(std::ostream& os, const LoadedInput& in, const RenderOptions& 
   }
   for (const auto& [stage, bytes] : m.stages) print_row(os, stage, format_bytes(bytes), 4);
   print_row(os, "total", format_bytes(m.total_bytes), 2);
-  const std::size_t avail = detail::available_host_memory();
+  const std::size_t avail = available_host_memory();
   print_row(os, "available host", format_bytes(avail), 2);
   if (opt.backend == Backend::cpu)
     print_row(

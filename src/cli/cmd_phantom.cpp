@@ -3,10 +3,10 @@
 #include <memory>
 
 #include "cli/cli_common.hpp"
-#include "common/sysmem.hpp"
 #include "fvr/error.hpp"
 #include "fvr/io.hpp"
 #include "fvr/phantom.hpp"
+#include "fvr/system.hpp"
 
 namespace fvr::cli {
 
@@ -38,8 +38,8 @@ int run_phantom(const PhantomArgs& a) {
   }
   check_writable(a.output);
   Phantom ph = make_phantom(a.name, dims, spacing);
-  detail::require_host_memory(float_bytes(static_cast<std::size_t>(dims[0] * dims[1] * dims[2])),
-                              "the phantom (" + dims_text(dims) + ")");
+  require_host_memory(float_bytes(static_cast<std::size_t>(dims[0] * dims[1] * dims[2])),
+                      "the phantom (" + dims_text(dims) + ")");
   Volume v = phantom_volume(a.name, ph, dims, spacing);  // as phantom:NAME inputs
   write_volume(v, a.output);
   if (!a.quiet)
@@ -53,9 +53,8 @@ int run_phantom(const PhantomArgs& a) {
 Command add_phantom_command(CLI::App& parent) {
   auto a = std::make_shared<PhantomArgs>();
   CLI::App* app = parent.add_subcommand("phantom", "Write an analytic phantom as a volume file");
-  app->add_option(
-         "NAME", a->name,
-         "gaussians, gaussians-box, shepp-logan (band-limited) or shepp-logan-hard")
+  app->add_option("NAME", a->name,
+                  "gaussians, gaussians-box, shepp-logan (band-limited) or shepp-logan-hard")
       ->required();
   app->add_option("-o,--output", a->output,
                   "volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz .tif .raw)")

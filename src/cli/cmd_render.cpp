@@ -11,12 +11,12 @@
 
 #include "cli/cli_common.hpp"
 #include "cli/progress.hpp"
-#include "common/sysmem.hpp"
-#include "core/backends.hpp"
 #include "fvr/error.hpp"
 #include "fvr/geometry.hpp"
 #include "fvr/image.hpp"
 #include "fvr/io.hpp"
+#include "fvr/renderer.hpp"
+#include "fvr/system.hpp"
 #include "fvr_config.hpp"
 
 namespace fvr::cli {
@@ -189,7 +189,8 @@ int run_render(RenderArgs& a) {
     throw ArgumentError(
         "output '" + a.output +
         "': PNG output needs libpng, which this build of fvr was configured without "
-        "(FVR_WITH_PNG)" + std::string(FVR_HAVE_ITK ? "; write .nrrd .mha .tif instead" : ""));
+        "(FVR_WITH_PNG)" +
+        std::string(FVR_HAVE_ITK ? "; write .nrrd .mha .tif instead" : ""));
   if (!png && !FVR_HAVE_ITK)
     throw ArgumentError(
         "output '" + a.output +
@@ -211,8 +212,8 @@ int run_render(RenderArgs& a) {
   std::vector<Mat3> from_file;
   const std::size_t n_views = count_views(a, from_file);
   // (a turntable's own list, then the list of all views)
-  detail::require_host_memory(2 * n_views * sizeof(Mat3),
-                              "the list of " + std::to_string(n_views) + " views");
+  require_host_memory(2 * n_views * sizeof(Mat3),
+                      "the list of " + std::to_string(n_views) + " views");
   std::vector<Mat3> views = collect_views(a, from_file);
   const std::vector<std::string> names =
       png ? png_names(a.output, views.size()) : std::vector<std::string>{a.output};
@@ -233,10 +234,9 @@ int run_render(RenderArgs& a) {
     std::size_t need = float_bytes(shape.voxel_count());
     if (opt.backend == Backend::cpu) need += plan_memory(h.dims, h.spacing, opt).total_bytes;
     need += images + writing;
-    detail::require_host_memory(need, "rendering " + std::to_string(views.size()) + " view(s) of " +
-                                          std::to_string(det.width) + " x " +
-                                          std::to_string(det.height) + " pixels of " +
-                                          a.input.input + " (" + dims_text(h.dims) + ")");
+    require_host_memory(need, "rendering " + std::to_string(views.size()) + " view(s) of " +
+                                  std::to_string(det.width) + " x " + std::to_string(det.height) +
+                                  " pixels of " + a.input.input + " (" + dims_text(h.dims) + ")");
   };
   LoadedInput in = load_input(a.input, &opt, on_header);
   if (a.world)
@@ -254,7 +254,7 @@ int run_render(RenderArgs& a) {
   const std::size_t per_view = static_cast<std::size_t>(det.width) * det.height;
   const std::string images_text = std::to_string(views.size()) + " image(s) of " +
                                   std::to_string(det.width) + " x " + std::to_string(det.height);
-  detail::require_host_memory(float_bytes(per_view * views.size()), "the " + images_text);
+  require_host_memory(float_bytes(per_view * views.size()), "the " + images_text);
   std::vector<float> pixels = in_stage("allocating the " + images_text,
                                        [&] { return std::vector<float>(per_view * views.size()); });
 
@@ -263,9 +263,8 @@ int run_render(RenderArgs& a) {
   const bool show = views.size() > 1 && (a.progress || (!a.quiet && isatty(STDERR_FILENO)));
   std::size_t chunk = views.size();
   if (show) {
-    const std::size_t base = opt.backend == Backend::cpu
-                                 ? static_cast<std::size_t>(detail::resolve_threads(opt.threads))
-                                 : 32;
+    const std::size_t base =
+        opt.backend == Backend::cpu ? static_cast<std::size_t>(resolve_threads(opt.threads)) : 32;
     std::size_t rounds = std::max<std::size_t>(1, views.size() / (base * 50));
     chunk = std::min(views.size(), base * rounds);
   }

@@ -14,11 +14,16 @@ namespace fvr {
 namespace {
 double default_width(FilterKind k) {
   switch (k) {
-    case FilterKind::nearest: return 1;
-    case FilterKind::trilinear: return 2;
-    case FilterKind::hamming_sinc: return 5;
-    case FilterKind::cubic: return 4;
-    case FilterKind::kaiser_bessel: return 5;
+    case FilterKind::nearest:
+      return 1;
+    case FilterKind::trilinear:
+      return 2;
+    case FilterKind::hamming_sinc:
+      return 5;
+    case FilterKind::cubic:
+      return 4;
+    case FilterKind::kaiser_bessel:
+      return 5;
   }
   return 2;
 }
@@ -97,10 +102,15 @@ std::string filter_name(const FilterSpec& f) {
   FilterParams p = resolve_filter(f, 2.0);
   std::ostringstream os;
   switch (f.kind) {
-    case FilterKind::nearest: return "nearest";
-    case FilterKind::trilinear: return "trilinear";
-    case FilterKind::cubic: return "cubic";
-    case FilterKind::hamming_sinc: os << "sinc:" << p.width; return os.str();
+    case FilterKind::nearest:
+      return "nearest";
+    case FilterKind::trilinear:
+      return "trilinear";
+    case FilterKind::cubic:
+      return "cubic";
+    case FilterKind::hamming_sinc:
+      os << "sinc:" << p.width;
+      return os.str();
     case FilterKind::kaiser_bessel:
       os << "kb:" << p.width;
       if (f.beta > 0) os << ":" << f.beta;
@@ -140,14 +150,16 @@ namespace math {
 KernelPolynomials make_kernel_polynomials(const FilterParams& f) {
   KernelPolynomials K;
   const int taps = f.taps;
-  if (taps < 1 || taps > kMaxKernelTaps || static_cast<double>(taps) != static_cast<double>(f.width))
+  if (taps < 1 || taps > kMaxKernelTaps ||
+      static_cast<double>(taps) != static_cast<double>(f.width))
     return K;
   const double half = 0.5 * f.width;
-  // Tap t's weight as a function of x = 2 s - 1 in (-1, 1); kernel_weight_d is 0 at |d| = w/2
-  // exactly, the nodes below never touch the ends.
-  auto weight = [&](int t, double x) { return kernel_weight_d(f, 0.5 * (x + 1.0) + half - 1.0 - t); };
+  // Tap t's weight as a function of x = 2 s - 1 in (-1, 1); kernel_weight<double> is 0 at
+  // |d| = w/2 exactly, the nodes below never touch the ends.
+  auto h = [&](double t) { return kernel_weight<double>(f.kind, f.width, f.beta, t); };
+  auto weight = [&](int t, double x) { return h(0.5 * (x + 1.0) + half - 1.0 - t); };
   double peak = 0.0;
-  for (int i = 0; i <= 2000; ++i) peak = std::max(peak, std::fabs(kernel_weight_d(f, -half + f.width * i / 2000.0)));
+  for (int i = 0; i <= 2000; ++i) peak = std::max(peak, std::fabs(h(-half + f.width * i / 2000.0)));
   for (int n = 0; n <= kMaxKernelDegree; ++n) {
     // Chebyshev interpolation at the n + 1 Chebyshev points, then the monomial coefficients.
     double cheb[kMaxKernelDegree + 1][kMaxKernelTaps] = {};

@@ -3,6 +3,7 @@
 // pre-compensation, shared by every backend. t is in spectrum samples; x is the spatial
 // position in units of the padded size (x = voxel offset / P, |x| <= 1/2).
 #include <cmath>
+#include <type_traits>
 
 #include "common/hd.hpp"
 #include "fvr/filter.hpp"
@@ -17,14 +18,20 @@ FVR_HD float bessel_i0f(float x) {
   float ax = fabsf(x);
   if (ax < 3.75f) {
     float y = (x / 3.75f) * (x / 3.75f);
-    return 1.0f + y * (3.5156229f + y * (3.0899424f + y * (1.2067492f +
-           y * (0.2659732f + y * (0.0360768f + y * 0.0045813f)))));
+    return 1.0f +
+           y * (3.5156229f +
+                y * (3.0899424f +
+                     y * (1.2067492f + y * (0.2659732f + y * (0.0360768f + y * 0.0045813f)))));
   }
   float y = 3.75f / ax;
   return (expf(ax) / sqrtf(ax)) *
-         (0.39894228f + y * (0.01328592f + y * (0.00225319f + y * (-0.00157565f +
-          y * (0.00916281f + y * (-0.02057706f + y * (0.02635537f +
-          y * (-0.01647633f + y * 0.00392377f))))))));
+         (0.39894228f +
+          y * (0.01328592f +
+               y * (0.00225319f +
+                    y * (-0.00157565f +
+                         y * (0.00916281f +
+                              y * (-0.02057706f +
+                                   y * (0.02635537f + y * (-0.01647633f + y * 0.00392377f))))))));
 }
 
 FVR_HD float sincf_pi(float t) {  // sin(pi t) / (pi t)
@@ -33,35 +40,74 @@ FVR_HD float sincf_pi(float t) {  // sin(pi t) / (pi t)
   return sinf(a) / a;
 }
 
-// The kernel h(t) for |t| < width/2 (0 outside). Evaluated in fp32 inside the slice loops.
-FVR_HD float kernel_weight(FilterKind kind, float width, float beta, float t) {
-  float at = fabsf(t);
-  float half = 0.5f * width;
+FVR_HD double sinc_pi(double x) {
+  if (::fabs(x) < 1e-12) return 1.0;
+  return ::sin(kPi * x) / (kPi * x);
+}
+
+FVR_HD double bessel_i0(double x) {  // power series, converges for all x used here
+  double sum = 1.0, term = 1.0, q = 0.25 * x * x;
+  for (int k = 1; k < 500; ++k) {
+    term *= q / (static_cast<double>(k) * k);
+    sum += term;
+    if (term < 1e-17 * sum) break;
+  }
+  return sum;
+}
+
+// What kernel_weight<T> calls, by overload on T: float takes the fp32 functions (fabsf, cosf,
+// ..., the polynomial I0) on host and device alike, double the fp64 ones (the series I0).
+namespace typed {
+FVR_HD float abs(float x) { return ::fabsf(x); }
+FVR_HD double abs(double x) { return ::fabs(x); }
+FVR_HD float cos(float x) { return ::cosf(x); }
+FVR_HD double cos(double x) { return ::cos(x); }
+FVR_HD float sqrt(float x) { return ::sqrtf(x); }
+FVR_HD double sqrt(double x) { return ::sqrt(x); }
+FVR_HD float sinh(float x) { return ::sinhf(x); }
+FVR_HD double sinh(double x) { return ::sinh(x); }
+FVR_HD float fmax(float a, float b) { return ::fmaxf(a, b); }
+FVR_HD double fmax(double a, double b) { return ::fmax(a, b); }
+FVR_HD float sinc_pi(float t) { return sincf_pi(t); }
+FVR_HD double sinc_pi(double t) { return math::sinc_pi(t); }
+FVR_HD float bessel_i0(float x) { return bessel_i0f(x); }
+FVR_HD double bessel_i0(double x) { return math::bessel_i0(x); }
+}  // namespace typed
+
+// The kernel h(t) for |t| < width/2 (0 outside), t in spectrum samples. T = float inside the
+// slice loops (CPU and GPU); T = double on the host (the tap polynomials' fit, the transforms'
+// checks). The same expression for both, so the two cannot drift apart.
+template <class T>
+FVR_HD T kernel_weight(FilterKind kind, T width, T beta, T t) {
+  static_assert(std::is_same_v<T, float> || std::is_same_v<T, double>, "float or double");
+  const T at = typed::abs(t);
+  const T half = T(0.5) * width;
   switch (kind) {
     case FilterKind::nearest:
-      return at <= 0.5f ? 1.0f : 0.0f;  // one tap is visited; ties take it whole
+      return at <= T(0.5) ? T(1) : T(0);  // one tap is visited; ties take it whole
     case FilterKind::trilinear:
-      return at < 1.0f ? 1.0f - at : 0.0f;
+      return at < T(1) ? T(1) - at : T(0);
     case FilterKind::hamming_sinc:
-      if (at >= half) return 0.0f;
-      return sincf_pi(t) * (0.54f + 0.46f * cosf(6.28318530717959f * t / width));
+      if (at >= half) return T(0);
+      return typed::sinc_pi(t) * (T(0.54) + T(0.46) * typed::cos(T(2 * kPi) * t / width));
     case FilterKind::cubic: {  // cubic B-spline
-      if (at < 1.0f) return (4.0f - 6.0f * at * at + 3.0f * at * at * at) / 6.0f;
-      if (at < 2.0f) {
-        float u = 2.0f - at;
-        return u * u * u / 6.0f;
+      if (at < T(1)) return (T(4) - T(6) * at * at + T(3) * at * at * at) / T(6);
+      if (at < T(2)) {
+        const T u = T(2) - at;
+        return u * u * u / T(6);
       }
-      return 0.0f;
+      return T(0);
     }
     case FilterKind::kaiser_bessel: {
-      if (at >= half) return 0.0f;
+      if (at >= half) return T(0);
       // Normalised to unit integral (H(0) = 1), like the other kernels, so that running it
       // uncompensated shows its apodisation rather than a gain of ~1e5.
-      float r = 2.0f * t / width;
-      return bessel_i0f(beta * sqrtf(fmaxf(0.0f, 1.0f - r * r))) * (beta / (width * sinhf(beta)));
+      const T r = T(2) * t / width;
+      return typed::bessel_i0(beta * typed::sqrt(typed::fmax(T(0), T(1) - r * r))) *
+             (beta / (width * typed::sinh(beta)));
     }
   }
-  return 0.0f;
+  return T(0);
 }
 
 // floor() to int for |x| < 2^31. Without SSE4.1, floorf is a library call on x86-64 and
@@ -123,41 +169,6 @@ FVR_HD int kernel_polynomial_weights(const KernelPolynomials& K, float width, fl
 
 // Host-side, double precision: the continuous Fourier transform H(x) = int h(t) e^{-2 pi i x t} dt
 // of each kernel (real and even). Closed forms where they exist, else Simpson's rule.
-inline double sinc_pi(double x) {
-  if (std::fabs(x) < 1e-12) return 1.0;
-  return std::sin(kPi * x) / (kPi * x);
-}
-
-inline double bessel_i0(double x) {  // power series, converges for all x used here
-  double sum = 1.0, term = 1.0, q = 0.25 * x * x;
-  for (int k = 1; k < 500; ++k) {
-    term *= q / (static_cast<double>(k) * k);
-    sum += term;
-    if (term < 1e-17 * sum) break;
-  }
-  return sum;
-}
-
-inline double kernel_weight_d(const FilterParams& f, double t) {
-  double at = std::fabs(t), half = 0.5 * f.width;
-  switch (f.kind) {
-    case FilterKind::nearest: return at <= 0.5 ? 1.0 : 0.0;
-    case FilterKind::trilinear: return at < 1.0 ? 1.0 - at : 0.0;
-    case FilterKind::hamming_sinc:
-      return at >= half ? 0.0 : sinc_pi(t) * (0.54 + 0.46 * std::cos(2 * kPi * t / f.width));
-    case FilterKind::cubic:
-      if (at < 1.0) return (4.0 - 6.0 * at * at + 3.0 * at * at * at) / 6.0;
-      if (at < 2.0) return (2.0 - at) * (2.0 - at) * (2.0 - at) / 6.0;
-      return 0.0;
-    case FilterKind::kaiser_bessel: {
-      if (at >= half) return 0.0;
-      double r = 2.0 * t / f.width;
-      return bessel_i0(f.beta * std::sqrt(std::max(0.0, 1.0 - r * r))) *
-             (f.beta / (f.width * std::sinh(f.beta)));
-    }
-  }
-  return 0.0;
-}
 
 // H(x) by composite Simpson over the support (used for the windowed sinc, and by the tests to
 // check the closed forms).
@@ -168,26 +179,39 @@ inline double kernel_transform_numeric(const FilterParams& f, double x, int inte
   for (int i = 0; i <= intervals; ++i) {
     double t = -half + i * h;
     double w = (i == 0 || i == intervals) ? 1.0 : (i % 2 ? 4.0 : 2.0);
-    sum += w * kernel_weight_d(f, t) * std::cos(2 * kPi * x * t);
+    sum += w * kernel_weight<double>(f.kind, f.width, f.beta, t) * std::cos(2 * kPi * x * t);
   }
   return sum * h / 3.0;
 }
 
 inline double kernel_transform(const FilterParams& f, double x) {
   switch (f.kind) {
-    case FilterKind::nearest: return sinc_pi(x);
-    case FilterKind::trilinear: { double s = sinc_pi(x); return s * s; }
-    case FilterKind::cubic: { double s = sinc_pi(x); return s * s * s * s; }
+    case FilterKind::nearest:
+      return sinc_pi(x);
+    case FilterKind::trilinear: {
+      double s = sinc_pi(x);
+      return s * s;
+    }
+    case FilterKind::cubic: {
+      double s = sinc_pi(x);
+      return s * s * s * s;
+    }
     case FilterKind::kaiser_bessel: {
       double a = kPi * f.width * x, b = f.beta;
       double z2 = b * b - a * a;
       double v;
-      if (z2 > 1e-12) { double z = std::sqrt(z2); v = std::sinh(z) / z; }
-      else if (z2 < -1e-12) { double z = std::sqrt(-z2); v = std::sin(z) / z; }
-      else v = 1.0;
+      if (z2 > 1e-12) {
+        double z = std::sqrt(z2);
+        v = std::sinh(z) / z;
+      } else if (z2 < -1e-12) {
+        double z = std::sqrt(-z2);
+        v = std::sin(z) / z;
+      } else
+        v = 1.0;
       return v * b / std::sinh(b);  // unit gain at x = 0
     }
-    case FilterKind::hamming_sinc: return kernel_transform_numeric(f, x);
+    case FilterKind::hamming_sinc:
+      return kernel_transform_numeric(f, x);
   }
   return 1.0;
 }

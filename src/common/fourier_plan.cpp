@@ -73,8 +73,8 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
     std::int64_t lo = -plan.origin[a], hi = dims[a] - 1 - plan.origin[a];
     if (lo < -p / 2 || hi >= p / 2) {
       std::ostringstream os;
-      os << "rotation centre " << centre[a] << " on axis " << "xyz"[a]
-         << " is too far from the volume for padding " << opt.pad
+      os << "rotation centre " << centre[a] << " on axis "
+         << "xyz"[a] << " is too far from the volume for padding " << opt.pad
          << " (the volume must lie within half the padded size of it); increase the padding";
       throw ArgumentError(os.str());
     }

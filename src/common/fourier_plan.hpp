@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/pad_math.hpp"  // the placement in the padded grid, per axis
 #include "common/slice_math.hpp"
 #include "fvr/renderer.hpp"
 
@@ -15,15 +16,15 @@ namespace fvr::detail {
 std::int64_t good_fft_size(std::int64_t m);
 
 struct FourierPlan {
-  Dims3 dims{};                  // source volume
+  Dims3 dims{};  // source volume
   Vec3 spacing{};
-  Dims3 padded{};                // P, all even
+  Dims3 padded{};                        // P, all even
   std::array<std::int64_t, 3> origin{};  // integer part of the rotation centre (voxel index)
-  Vec3 centre_frac_phys{};       // sub-voxel part of the centre, physical units
+  Vec3 centre_frac_phys{};               // sub-voxel part of the centre, physical units
   FilterParams filter{};
   bool compensate = true;
-  Detector detector{};           // resolved
-  int mu = 0, mv = 0;            // inverse 2D FFT size
+  Detector detector{};  // resolved
+  int mu = 0, mv = 0;   // inverse 2D FFT size
   /// weights[axis][i]: factor for source voxel index i along that axis (pre-compensation /
   /// prefilter), evaluated at its padded offset (i - origin) / P.
   std::array<std::vector<float>, 3> weights;
@@ -39,12 +40,6 @@ FourierPlan make_fourier_plan(const Dims3& dims, const Vec3& spacing, const Rend
 
 /// Slice constants for one view. Validates the rotation.
 math::SliceGeometry make_slice_geometry(const FourierPlan& plan, const Mat3& r);
-
-/// The padded index of source index i along an axis (wrap placement: centre at 0).
-inline std::int64_t padded_index(std::int64_t i, std::int64_t origin, std::int64_t p) {
-  std::int64_t x = (i - origin) % p;
-  return x < 0 ? x + p : x;
-}
 
 /// Index into the cropped image: the inverse-FFT row/column holding detector pixel a.
 inline int fft_index(int a, int half, int m) {

@@ -34,9 +34,7 @@ Mat3 multiply(const Mat3& a, const Mat3& b) {
   return c;
 }
 
-Mat3 transpose(const Mat3& a) {
-  return {a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8]};
-}
+Mat3 transpose(const Mat3& a) { return {a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8]}; }
 
 double determinant(const Mat3& a) {
   return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
@@ -50,7 +48,8 @@ void validate_rotation(const Mat3& r, double tol) {
   Mat3 rtr = multiply(transpose(r), r);
   double dev = 0.0;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) dev = std::max(dev, std::fabs(rtr[3 * i + j] - (i == j ? 1.0 : 0.0)));
+    for (int j = 0; j < 3; ++j)
+      dev = std::max(dev, std::fabs(rtr[3 * i + j] - (i == j ? 1.0 : 0.0)));
   if (dev > tol)
     throw ArgumentError("invalid rotation " + format_matrix(r) +
                         ": not orthonormal (|R^T R - I| = " + std::to_string(dev) + ")");
@@ -232,9 +231,12 @@ Detector resolve_detector(const Detector& d, const Volume& v) {
       throw ArgumentError("voxel spacing must be positive and finite to place a detector");
   Detector r = d;
   double smin = std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
-  if (r.du == 0 && r.dv == 0) r.du = r.dv = smin;
-  else if (r.du == 0) r.du = r.dv;
-  else if (r.dv == 0) r.dv = r.du;
+  if (r.du == 0 && r.dv == 0)
+    r.du = r.dv = smin;
+  else if (r.du == 0)
+    r.du = r.dv;
+  else if (r.dv == 0)
+    r.dv = r.du;
   // Sizes are derived in double and bounded before they become ints: a spacing of 1e300 or
   // a pixel of 1e-12 must give an error, not a wrapped or endless size.
   constexpr double kMaxSide = max_detector_side;

@@ -4,9 +4,9 @@
 #include <cctype>
 #include <regex>
 
-namespace fvr::detail {
+namespace fvr {
 
-std::string one_line(const std::string& s) {
+std::string one_line_message(const std::string& s) {
   std::string out;
   bool space = false;
   for (char c : s) {
@@ -29,7 +29,7 @@ std::string clean_library_message(const std::string& s) {
       std::regex(R"((/[\w.+-]+)+\.(cxx|cpp|cc|hxx|txx|hpp|h|c)(:\d+)?:? *)"),
       std::regex(R"(\(?0x[0-9a-fA-F]{4,}\)?)"),
   };
-  std::string out = one_line(s);
+  std::string out = one_line_message(s);
   // A failed assert() prints "prog: file:line: signature: Assertion `expr' failed.": keep expr.
   static const std::regex assertion(R"(.*Assertion [`'](.*)' failed\.?.*)");
   if (std::smatch m; std::regex_match(out, m, assertion))
@@ -42,10 +42,10 @@ std::string clean_library_message(const std::string& s) {
     out = std::regex_replace(last, function, "");
   }
   for (const std::regex& re : patterns) out = std::regex_replace(out, re, "");
-  out = one_line(out);
+  out = one_line_message(out);
   while (!out.empty() && (out.back() == ':' || out.back() == ' ')) out.pop_back();
   if (out.size() > 300) out = out.substr(0, 297) + "...";
   return out;
 }
 
-}  // namespace fvr::detail
+}  // namespace fvr

@@ -24,7 +24,8 @@ struct RayGeometry {
 template <class Fetch>
 FVR_HD float trilinear_zero(const Fetch& at, int nx, int ny, int nz, float x, float y, float z) {
   int i = floor_int(x), j = floor_int(y), k = floor_int(z);
-  float ax = x - static_cast<float>(i), ay = y - static_cast<float>(j), az = z - static_cast<float>(k);
+  float ax = x - static_cast<float>(i), ay = y - static_cast<float>(j),
+        az = z - static_cast<float>(k);
   float acc = 0.f;
   for (int dz = 0; dz < 2; ++dz) {
     int kk = k + dz;
@@ -60,7 +61,11 @@ FVR_HD float ray_sum(const Fetch& at, const RayGeometry& g, int a, int b) {
       continue;
     }
     float t0 = (lo - o[i]) / g.d[i], t1 = (hi - o[i]) / g.d[i];
-    if (t0 > t1) { float s = t0; t0 = t1; t1 = s; }
+    if (t0 > t1) {
+      float s = t0;
+      t0 = t1;
+      t1 = s;
+    }
     tmin = fmaxf(tmin, t0);
     tmax = fminf(tmax, t1);
   }

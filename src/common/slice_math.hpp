@@ -61,10 +61,10 @@ struct SliceGeometry {
   // view plane contains axis i and the edge's periodic twin g_i -/+ P_i is another sample of
   // the slice; 1 elsewhere.
   float edge[3] = {1, 1, 1};
-  int mu = 0, mv = 0;         // inverse 2D FFT size (even)
+  int mu = 0, mv = 0;              // inverse 2D FFT size (even)
   float phase_u = 0, phase_v = 0;  // sub-voxel centre: multiply by e^{2 pi i (p pu + q pv)}
   bool shifted = false;
-  float scale = 1.0f;         // sx sy sz / (mu du mv dv): DFT sums -> line integrals
+  float scale = 1.0f;  // sx sy sz / (mu du mv dv): DFT sums -> line integrals
 };
 
 FVR_HD int wrap_centred(int a, int n) {  // into [-n/2, n/2) for |a| < 3n/2
@@ -131,8 +131,8 @@ constexpr int kMaxTaps = 16;
 // time (it must equal f.taps) so that the weights stay in registers on the GPU; kTaps = 0 reads
 // f.taps. Both do the same operations in the same order, in either memory order (kBricked).
 template <int kTaps, bool kBricked = false>
-FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L,
-                                   const FilterParams& f, float gx, float gy, float gz,
+FVR_HD cf32 interpolate_spectrum_n(const cf32* spec, const SpectrumLayout& L, const FilterParams& f,
+                                   float gx, float gy, float gz,
                                    const KernelPolynomials* K = nullptr) {
   constexpr int kSize = kTaps > 0 ? kTaps : kMaxTaps;
   const int taps = kTaps > 0 ? kTaps : f.taps;

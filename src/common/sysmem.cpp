@@ -9,7 +9,7 @@
 
 #include "fvr/error.hpp"
 
-namespace fvr::detail {
+namespace fvr {
 
 namespace {
 std::size_t read_number_file(const char* path) {
@@ -70,4 +70,4 @@ void require_host_memory(std::size_t bytes, const std::string& what) {
                       format_bytes(avail) + " is available");
 }
 
-}  // namespace fvr::detail
+}  // namespace fvr

@@ -17,13 +17,14 @@ std::string cpu_info();  // FFTW version and threads
 std::unique_ptr<Renderer> make_fourier_cuda(const Volume& v, const RenderOptions& opt);
 std::unique_ptr<Renderer> make_raycast_cuda(const Volume& v, const RenderOptions& opt);
 MemoryPlan plan_memory_cuda(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt);
-bool cuda_device_present();  // a GPU the build can run on (cuda_unusable_reason() empty)
-const std::string& cuda_unusable_reason();  // "" or why the CUDA backend cannot run, one line
-const char* cuda_architectures();           // what the build has code for
-std::string cuda_info();  // device name, memory, driver and runtime versions
+bool cuda_device_present();  // device 0 is a GPU the build can run on
+// "" or why the CUDA backend cannot run on `device`, one line (fvr::cuda::unusable_reason).
+const std::string& cuda_unusable_reason(int device = 0);
+const char* cuda_architectures();  // what the build has code for
+std::string cuda_info();           // each device's name, memory, driver and runtime versions
 #endif
 
-/// Number of CPU threads to use for opt.threads (0: all cores).
-int resolve_threads(int requested);
+/// Number of CPU threads to use for opt.threads (0: all cores): public in fvr/renderer.hpp.
+using fvr::resolve_threads;
 
 }  // namespace fvr::detail

@@ -75,6 +75,10 @@ void Renderer::render_device(std::span<const Mat3>, float*) {
                       "device output");
 }
 
+void Renderer::render_device_async(std::span<const Mat3> views, float* d_out, DeviceStream) {
+  render_device(views, d_out);  // throws: the CUDA renderers override both
+}
+
 Image Renderer::render(const Mat3& r) {
   const Detector& d = detector();
   Image img;
@@ -100,7 +104,6 @@ ImageStack Renderer::render_batch(std::span<const Mat3> views) {
   return s;
 }
 
-namespace detail {
 int resolve_threads(int requested) {
   if (requested < 0 || requested > max_threads)
     throw ArgumentError("threads must be 0 (all cores) to " + std::to_string(max_threads) +
@@ -108,7 +111,6 @@ int resolve_threads(int requested) {
   if (requested > 0) return requested;
   return std::max(1u, std::thread::hardware_concurrency());
 }
-}  // namespace detail
 
 namespace {
 // A number as %g: "1e-12", not std::to_string's "0.000000".
@@ -128,7 +130,6 @@ std::string g6(double v) {
   return s;
 }
 
-
 // Values that would overflow float32 in the spectrum (or along a ray) give Inf/NaN images.
 void check_value_range(const Volume& v) {
   double sum = 0.0;
@@ -136,8 +137,8 @@ void check_value_range(const Volume& v) {
   if (!(sum <= max_volume_sum)) {
     std::ostringstream os;
     os.precision(3);
-    os << "the volume's values are too large for float32 rendering (the sum of |voxel| is "
-       << sum << ", at most " << max_volume_sum << "); scale the volume down";
+    os << "the volume's values are too large for float32 rendering (the sum of |voxel| is " << sum
+       << ", at most " << max_volume_sum << "); scale the volume down";
     throw ArgumentError(os.str());
   }
 }
@@ -173,6 +174,9 @@ void validate(const RenderOptions& opt) {
     throw ArgumentError("ray step must be in [" + g6(min_ray_step) + ", " + g6(max_ray_step) +
                         "] smallest spacings, got " + g6(opt.ray_step));
   detail::resolve_threads(opt.threads);
+  if (opt.device < 0 || opt.device > max_device)
+    throw ArgumentError("CUDA device index must be 0 to " + std::to_string(max_device) + ", got " +
+                        std::to_string(opt.device));
 }
 
 MemoryPlan plan_memory(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
@@ -193,7 +197,8 @@ std::unique_ptr<Renderer> make_renderer(const Volume& volume, const RenderOption
   check_value_range(volume);
   if (opt.backend == Backend::cuda) {
 #if FVR_HAVE_CUDA
-    if (!detail::cuda_device_present()) throw DeviceError(detail::cuda_unusable_reason());
+    const std::string& why = detail::cuda_unusable_reason(opt.device);
+    if (!why.empty()) throw DeviceError(why);
     return opt.method == Method::fourier ? detail::make_fourier_cuda(volume, opt)
                                          : detail::make_raycast_cuda(volume, opt);
 #else

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/fourier_plan.hpp"
+#include "common/pad_math.hpp"
 #include "common/sysmem.hpp"
 #include "core/backends.hpp"
 #include "cpu/fftw_handle.hpp"
@@ -47,9 +48,9 @@ double ms_since(Clock::time_point t0) {
 //
 // One row of slice samples (math::slice_sample_n), built twice: for the x86-64 baseline (SSE2)
 // and, for the fixed tap counts, for AVX2 + FMA with every call flattened into the row loop (so
-// the shared math is compiled for that instruction set inside it, and nowhere else). The AVX2 build runs where the CPU has
-// both and FVR_CPU_SIMD is not "0"; the choice is made once per renderer. Measured on the
-// development machine (AVX-512 capable, 2 threads): see bench/RESULTS.md.
+// the shared math is compiled for that instruction set inside it, and nowhere else). The AVX2 build
+// runs where the CPU has both and FVR_CPU_SIMD is not "0"; the choice is made once per renderer.
+// Measured on the development machine (AVX-512 capable, 2 threads): see bench/RESULTS.md.
 struct SliceRow {
   const math::cf32* spec;
   math::SpectrumLayout layout;
@@ -69,8 +70,8 @@ void slice_row_baseline(const SliceRow& r, const math::SliceGeometry& g, int q, 
 #define FVR_CPU_AVX2 1
 template <int kTaps>
 [[gnu::flatten, gnu::target("avx2,fma")]] void slice_row_avx2(const SliceRow& r,
-                                                               const math::SliceGeometry& g, int q,
-                                                               math::cf32* dst) {
+                                                              const math::SliceGeometry& g, int q,
+                                                              math::cf32* dst) {
   for (int p = 0; p < r.hu; ++p)
     dst[p] = math::slice_sample_n<kTaps>(r.spec, r.layout, r.filter, g, p, q, r.weights);
 }
@@ -103,13 +104,20 @@ SliceRowFn slice_row_for(bool avx2) {
 // The common tap counts with their weights in registers; the others through the run-time count.
 SliceRowFn slice_row_function(int taps, bool avx2) {
   switch (taps) {
-    case 1: return slice_row_for<1>(avx2);
-    case 2: return slice_row_for<2>(avx2);
-    case 4: return slice_row_for<4>(avx2);
-    case 5: return slice_row_for<5>(avx2);
-    case 6: return slice_row_for<6>(avx2);
-    case 8: return slice_row_for<8>(avx2);
-    default: return slice_row_for<0>(avx2);
+    case 1:
+      return slice_row_for<1>(avx2);
+    case 2:
+      return slice_row_for<2>(avx2);
+    case 4:
+      return slice_row_for<4>(avx2);
+    case 5:
+      return slice_row_for<5>(avx2);
+    case 6:
+      return slice_row_for<6>(avx2);
+    case 8:
+      return slice_row_for<8>(avx2);
+    default:
+      return slice_row_for<0>(avx2);
   }
 }
 
@@ -123,9 +131,8 @@ class FourierCpu final : public Renderer {
   FourierCpu(const Volume& v, const RenderOptions& opt)
       : plan_(make_fourier_plan(v.dims, v.spacing, opt)), threads_(resolve_threads(opt.threads)) {
     const MemoryPlan mem = plan_memory_cpu(v.dims, v.spacing, opt);
-    require_host_memory(mem.total_bytes, "the padded spectrum (" +
-                                             std::to_string(plan_.padded[0]) + " x " +
-                                             std::to_string(plan_.padded[1]) + " x " +
+    require_host_memory(mem.total_bytes, "the padded spectrum (" + std::to_string(plan_.padded[0]) +
+                                             " x " + std::to_string(plan_.padded[1]) + " x " +
                                              std::to_string(plan_.padded[2]) + ")");
     memory_ = mem;
     layout_ = plan_.layout();
@@ -133,10 +140,10 @@ class FourierCpu final : public Renderer {
     make_view_plans();
     std::ostringstream os;
     os << "fourier/cpu " << filter_name(opt.filter) << (plan_.compensate ? "" : " uncompensated")
-       << " pad " << opt.pad << " (" << v.dims[0] << "x" << v.dims[1] << "x" << v.dims[2]
-       << " -> " << plan_.padded[0] << "x" << plan_.padded[1] << "x" << plan_.padded[2]
-       << ", image FFT " << plan_.mu << "x" << plan_.mv << ", " << threads_ << " threads"
-       << (avx2_ ? ", avx2" : "") << ")";
+       << " pad " << opt.pad << " (" << v.dims[0] << "x" << v.dims[1] << "x" << v.dims[2] << " -> "
+       << plan_.padded[0] << "x" << plan_.padded[1] << "x" << plan_.padded[2] << ", image FFT "
+       << plan_.mu << "x" << plan_.mv << ", " << threads_ << " threads" << (avx2_ ? ", avx2" : "")
+       << ")";
     description_ = os.str();
   }
 
@@ -212,24 +219,28 @@ class FourierCpu final : public Renderer {
     const auto& wx = plan_.weights[0];
     const auto& wy = plan_.weights[1];
     const auto& wz = plan_.weights[2];
-    const std::int64_t nx = v.dims[0], ny = v.dims[1], nz = v.dims[2];
-    const auto ox = plan_.origin[0], oy = plan_.origin[1], oz = plan_.origin[2];
+    const int nx = static_cast<int>(v.dims[0]), ny = static_cast<int>(v.dims[1]),
+              nz = static_cast<int>(v.dims[2]);
+    // The placement (pad_math.hpp, as on the GPU): the centre may lie outside the volume.
+    const int ox = math::origin_mod(plan_.origin[0], px),
+              oy = math::origin_mod(plan_.origin[1], py),
+              oz = math::origin_mod(plan_.origin[2], pz);
     float* base = spectrum_.get();
 #pragma omp parallel for collapse(2) schedule(static) num_threads(threads_)
     for (std::int64_t z = 0; z < pz; ++z) {
       for (std::int64_t y = 0; y < py; ++y) {
         float* dst = base + (z * py + y) * row;
         std::memset(dst, 0, sizeof(float) * static_cast<std::size_t>(row));
-        // Source index of this padded row (positive modulo: the centre may lie outside).
-        std::int64_t k = ((z + oz) % pz + pz) % pz, j = ((y + oy) % py + py) % py;
+        const int k = math::source_index(static_cast<int>(z), oz, static_cast<int>(pz));
+        const int j = math::source_index(static_cast<int>(y), oy, static_cast<int>(py));
         if (k >= nz || j >= ny) continue;
-        const float* src = v.data.data() + (k * ny + j) * nx;
-        float wyz = wy[static_cast<std::size_t>(j)] * wz[static_cast<std::size_t>(k)];
-        if ((y + z) & 1) wyz = -wyz;
-        for (std::int64_t i = 0; i < nx; ++i) {
-          std::int64_t x = padded_index(i, ox, px);
-          float s = (x & 1) ? -wyz : wyz;
-          dst[x] = src[i] * wx[static_cast<std::size_t>(i)] * s;
+        const float* src = v.data.data() + (static_cast<std::size_t>(k) * ny + j) * nx;
+        const float wyz = math::padded_row_factor(wy[static_cast<std::size_t>(j)],
+                                                  wz[static_cast<std::size_t>(k)],
+                                                  static_cast<int>(y), static_cast<int>(z));
+        for (int i = 0; i < nx; ++i) {
+          const int x = math::padded_index(i, ox, static_cast<int>(px));
+          dst[x] = math::padded_value(src[i], wx[static_cast<std::size_t>(i)], wyz, x);
         }
       }
     }
@@ -250,16 +261,12 @@ class FourierCpu final : public Renderer {
     const int hx = px / 2 + 1, row = 2 * hx;
     float* re = spectrum_.get();
     auto* cx = reinterpret_cast<fftwf_complex*>(re);
-    // Runs [start, start + length) of padded indices holding data along an axis.
+    // The runs of padded indices holding data along an axis (pad_math.hpp, as on the GPU).
     auto runs = [&](int axis) {
       const int n = static_cast<int>(dims[axis]), p = static_cast<int>(plan_.padded[axis]);
-      const int o = static_cast<int>(plan_.origin[axis]);
-      std::vector<std::pair<int, int>> r;
-      if (n - o > 0) r.push_back({0, n - o});  // source o .. n-1 -> padded 0 .. n-o-1
-      if (o > 0) r.push_back({p - o, o});      // source 0 .. o-1 -> padded p-o .. p-1
-      return r;
+      return math::data_runs(n, math::origin_mod(plan_.origin[axis], p), p);
     };
-    const auto ys = runs(1), zs = runs(2);
+    const math::PadRuns ys = runs(1), zs = runs(2);
     std::lock_guard lock(fftw_planner_mutex());
     fftw_set_threads(threads_);
     const unsigned flags = FFTW_ESTIMATE;  // MEASURE would overwrite the data and take seconds
@@ -270,24 +277,28 @@ class FourierCpu final : public Renderer {
     // x: real-to-complex rows, in place, only rows (y, z) that hold data.
     for (auto [z0, zn] : zs)
       for (auto [y0, yn] : ys) {
+        if (zn == 0 || yn == 0) continue;
         fftw_iodim d{px, 1, 1};
         fftw_iodim loops[2] = {{yn, row, hx}, {zn, py * row, py * hx}};
         std::size_t off = (static_cast<std::size_t>(z0) * py + y0) * row;
-        fft_steps_.push_back(check(fftwf_plan_guru_dft_r2c(1, &d, 2, loops, re + off,
-                                                           cx + off / 2, flags)));
+        fft_steps_.push_back(
+            check(fftwf_plan_guru_dft_r2c(1, &d, 2, loops, re + off, cx + off / 2, flags)));
       }
     // y: complex columns of the z slabs that hold data, every x frequency.
     for (auto [z0, zn] : zs) {
+      if (zn == 0) continue;
       fftw_iodim d{py, hx, hx};
       fftw_iodim loops[2] = {{hx, 1, 1}, {zn, py * hx, py * hx}};
       fftwf_complex* at = cx + static_cast<std::size_t>(z0) * py * hx;
-      fft_steps_.push_back(check(fftwf_plan_guru_dft(1, &d, 2, loops, at, at, FFTW_FORWARD, flags)));
+      fft_steps_.push_back(
+          check(fftwf_plan_guru_dft(1, &d, 2, loops, at, at, FFTW_FORWARD, flags)));
     }
     // z: every column.
     {
       fftw_iodim d{pz, py * hx, py * hx};
       fftw_iodim loops[1] = {{py * hx, 1, 1}};
-      fft_steps_.push_back(check(fftwf_plan_guru_dft(1, &d, 1, loops, cx, cx, FFTW_FORWARD, flags)));
+      fft_steps_.push_back(
+          check(fftwf_plan_guru_dft(1, &d, 1, loops, cx, cx, FFTW_FORWARD, flags)));
     }
   }
 
@@ -328,7 +339,8 @@ class FourierCpu final : public Renderer {
   void crop(const float* image, float* out) const {
     const Detector& d = plan_.detector;
     for (int b = 0; b < d.height; ++b) {
-      const float* src = image + static_cast<std::size_t>(fft_index(b, d.height / 2, plan_.mv)) * plan_.mu;
+      const float* src =
+          image + static_cast<std::size_t>(fft_index(b, d.height / 2, plan_.mv)) * plan_.mu;
       float* dst = out + static_cast<std::size_t>(b) * d.width;
       int a0 = fft_index(0, d.width / 2, plan_.mu);
       // Two contiguous runs: [a0, mu) then [0, ...).

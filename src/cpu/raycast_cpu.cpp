@@ -48,7 +48,8 @@ class RaycastCpu final : public Renderer {
     const int w = detector_.width;
 #pragma omp parallel for schedule(dynamic, 4) num_threads(threads_)
     for (int b = 0; b < detector_.height; ++b)
-      for (int a = 0; a < w; ++a) out[static_cast<std::size_t>(b) * w + a] = math::ray_sum(at, g, a, b);
+      for (int a = 0; a < w; ++a)
+        out[static_cast<std::size_t>(b) * w + a] = math::ray_sum(at, g, a, b);
     times_.total_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     times_.slice_ms = times_.total_ms;

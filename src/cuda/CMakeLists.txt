@@ -27,7 +27,10 @@ endif()
 message(STATUS "fvr: CUDA architectures ${_fvr_archs}")
 set(FVR_CUDA_ARCH_LIST "${_fvr_archs}" CACHE INTERNAL "the resolved FVR_CUDA_ARCHITECTURES")
 
-target_sources(fvr_render PRIVATE device.cu prepare.cu slice.cu fourier_cuda.cu raycast_cuda.cu)
+# In pipeline order: devices and errors; padding; the forward FFT's plans; sizes and memory;
+# the per-view kernels; the Fourier renderer; the ray sum.
+target_sources(fvr_render PRIVATE device.cu prepare.cu forward_fft.cu memory_plan.cu slice.cu
+                                  fourier_cuda.cu raycast_cuda.cu)
 set_target_properties(fvr_render PROPERTIES
   CUDA_ARCHITECTURES "${_fvr_archs}"
   CUDA_RUNTIME_LIBRARY Shared)  # one runtime: the same libcudart that CUDA::cudart names

@@ -14,27 +14,16 @@ namespace fvr::detail {
 /// cuFFT's status as a name ("CUFFT_ALLOC_FAILED").
 const char* cufft_status_name(cufftResult r);
 
+/// Throw fvr::DeviceError (fvr::MemoryError where the device ran out of memory) naming the
+/// call, the file and the line (device.cu).
 [[noreturn]] void throw_cuda_error(cudaError_t e, const char* call, const char* file, int line);
 [[noreturn]] void throw_cufft_error(cufftResult r, const char* call, const char* file, int line);
 
-// throw_cuda_error and throw_cufft_error (device.cu) make the message; these give it its category.
 inline void check_cuda(cudaError_t e, const char* call, const char* file, int line) {
-  if (e == cudaSuccess) return;
-  try {
-    throw_cuda_error(e, call, file, line);
-  } catch (const Error& err) {
-    if (e == cudaErrorMemoryAllocation) throw MemoryError(err.what());
-    throw DeviceError(err.what());
-  }
+  if (e != cudaSuccess) throw_cuda_error(e, call, file, line);
 }
 inline void check_cufft(cufftResult r, const char* call, const char* file, int line) {
-  if (r == CUFFT_SUCCESS) return;
-  try {
-    throw_cufft_error(r, call, file, line);
-  } catch (const Error& err) {
-    if (r == CUFFT_ALLOC_FAILED) throw MemoryError(err.what());
-    throw DeviceError(err.what());
-  }
+  if (r != CUFFT_SUCCESS) throw_cufft_error(r, call, file, line);
 }
 
 }  // namespace fvr::detail

@@ -103,6 +103,26 @@ class PinnedBuffer {
   std::size_t count_ = 0;
 };
 
+/// Makes `device` current for its lifetime and then restores the caller's current device, so
+/// that a renderer works on its own device without changing the caller's.
+class DeviceScope {
+ public:
+  explicit DeviceScope(int device);
+  ~DeviceScope();
+  DeviceScope(const DeviceScope&) = delete;
+  DeviceScope& operator=(const DeviceScope&) = delete;
+
+ private:
+  int previous_ = -1;
+  bool changed_ = false;
+};
+
+/// The calling thread's current device.
+int current_device();
+
+/// Throws fvr::ArgumentError unless `d_out` is memory of `device` (`what`: the caller's name).
+void require_device_output(const float* d_out, int device, const char* what);
+
 class Stream {
  public:
   Stream() { FVR_CUDA_CHECK(cudaStreamCreateWithFlags(&s_, cudaStreamNonBlocking)); }

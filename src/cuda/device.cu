@@ -1,14 +1,16 @@
 // Device discovery, build info, memory checks, error reporting and the small helpers that code
-// without the CUDA headers uses (DeviceFloats).
+// without the CUDA headers uses: the public device API of fvr/cuda.hpp.
 #include <cuda_runtime.h>
 #include <cufft.h>
 
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <sstream>
 #include <vector>
 
@@ -17,6 +19,7 @@
 #include "cuda/cuda_check.cuh"
 #include "cuda/cuda_raii.cuh"
 #include "cuda/cuda_renderers.hpp"
+#include "fvr/cuda.hpp"
 #include "fvr/error.hpp"
 
 namespace fvr::detail {
@@ -74,18 +77,23 @@ const char* cufft_status_name(cufftResult r) {
 }
 
 void throw_cuda_error(cudaError_t e, const char* call, const char* file, int line) {
-  throw Error(std::string("CUDA error ") + cudaGetErrorName(e) + " (" + cudaGetErrorString(e) +
-              ") in " + call + " at " + where(file, line));
+  const std::string what = std::string("CUDA error ") + cudaGetErrorName(e) + " (" +
+                           cudaGetErrorString(e) + ") in " + call + " at " + where(file, line);
+  if (e == cudaErrorMemoryAllocation) throw MemoryError(what);
+  throw DeviceError(what);
 }
 
 void throw_cufft_error(cufftResult r, const char* call, const char* file, int line) {
-  throw Error(std::string("cuFFT error ") + cufft_status_name(r) + " (" +
-              std::to_string(static_cast<int>(r)) + ") in " + call + " at " + where(file, line));
+  const std::string what = std::string("cuFFT error ") + cufft_status_name(r) + " (" +
+                           std::to_string(static_cast<int>(r)) + ") in " + call + " at " +
+                           where(file, line);
+  if (r == CUFFT_ALLOC_FAILED) throw MemoryError(what);
+  throw DeviceError(what);
 }
 
 void throw_alloc_error(cudaError_t e, std::size_t bytes, const char* what) {
   throw MemoryError(std::string("cannot allocate ") + what + " (" + format_bytes(bytes) +
-              ") on the GPU: " + cudaGetErrorString(e));
+                    ") on the GPU: " + cudaGetErrorString(e));
 }
 
 #ifndef FVR_CUDA_ARCHS_TEXT
@@ -101,11 +109,14 @@ std::string version_text(int v) {
   return std::to_string(v / 1000) + "." + std::to_string(v % 1000 / 10);
 }
 
-// "" where the CUDA backend can run on the current device, else why not, in one line.
-std::string find_unusable_reason() {
-  int n = 0;
+// The runtime's device count, or why there is none, in one line.
+std::string find_driver_problem(int& n) {
+  n = 0;
   const cudaError_t e = cudaGetDeviceCount(&n);
-  if (e != cudaSuccess) cudaGetLastError();
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    n = 0;
+  }
   if (e == cudaErrorInsufficientDriver) {
     int driver = 0;
     cudaDriverGetVersion(&driver);  // 0: no driver at all
@@ -117,85 +128,97 @@ std::string find_unusable_reason() {
   }
   if (e == cudaErrorNoDevice || (e == cudaSuccess && n == 0))
     return "the CUDA backend needs an NVIDIA GPU, and none is present";
-  if (e != cudaSuccess)
-    return std::string("CUDA cannot start: ") + cudaGetErrorString(e);
-  int dev = 0;
-  cudaGetDevice(&dev);
+  if (e != cudaSuccess) return std::string("CUDA cannot start: ") + cudaGetErrorString(e);
+  return "";
+}
+
+// "" where the CUDA backend can run on `device`, else why not, in one line.
+std::string find_unusable_reason(int device) {
+  int n = 0;
+  std::string problem = find_driver_problem(n);
+  if (!problem.empty()) return problem;
+  if (device < 0 || device >= n)
+    return "there is no CUDA device " + std::to_string(device) + ": " + std::to_string(n) +
+           (n == 1 ? " device is" : " devices are") + " present (0 to " + std::to_string(n - 1) +
+           ")";
+  DeviceScope on(device);
   cudaFuncAttributes attr{};
   const cudaError_t k = cudaFuncGetAttributes(&attr, probe_kernel);
   if (k == cudaSuccess) return "";
   cudaGetLastError();
   cudaDeviceProp p{};
-  cudaGetDeviceProperties(&p, dev);
+  cudaGetDeviceProperties(&p, device);
   std::ostringstream os;
   os << "this fvr build has no GPU code for the " << p.name << " (compute " << p.major << "."
      << p.minor << "): it was built for CUDA architectures " << FVR_CUDA_ARCHS_TEXT
      << "; rebuild with -DFVR_CUDA_ARCHITECTURES=native (" << cudaGetErrorString(k) << ")";
   return os.str();
 }
+
+void require_usable(int device) {
+  const std::string& why = cuda_unusable_reason(device);
+  if (!why.empty()) throw DeviceError(why);
+}
 }  // namespace
 
-const std::string& cuda_unusable_reason() {
-  static const std::string reason = find_unusable_reason();
-  return reason;
+const std::string& cuda_unusable_reason(int device) {
+  // Devices do not come and go while a process runs: each is asked once.
+  static std::mutex lock;
+  static std::map<int, std::string> known;
+  std::lock_guard<std::mutex> g(lock);
+  auto it = known.find(device);
+  if (it == known.end()) it = known.emplace(device, find_unusable_reason(device)).first;
+  return it->second;
 }
 
-bool cuda_device_present() { return cuda_unusable_reason().empty(); }
+bool cuda_device_present() { return cuda_unusable_reason(0).empty(); }
 
 const char* cuda_architectures() { return FVR_CUDA_ARCHS_TEXT; }
 
-CudaDeviceInfo cuda_device_info() {
-  CudaDeviceInfo info;
-  if (!cuda_device_present()) return info;
+int current_device() {
   int dev = 0;
   FVR_CUDA_CHECK(cudaGetDevice(&dev));
-  cudaDeviceProp p{};
-  FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, dev));
-  info.name = p.name;
-  info.sms = p.multiProcessorCount;
-  info.cc_major = p.major;
-  info.cc_minor = p.minor;
-  info.l2_bytes = static_cast<std::size_t>(p.l2CacheSize);
-  int clock = 0, bus = 0;
-  cudaDeviceGetAttribute(&clock, cudaDevAttrMemoryClockRate, dev);
-  cudaDeviceGetAttribute(&bus, cudaDevAttrGlobalMemoryBusWidth, dev);
-  info.memory_clock_khz = clock;
-  info.bus_width_bits = bus;
-  FVR_CUDA_CHECK(cudaMemGetInfo(&info.free_bytes, &info.total_bytes));
-  FVR_CUDA_CHECK(cudaDriverGetVersion(&info.driver_version));
-  FVR_CUDA_CHECK(cudaRuntimeGetVersion(&info.runtime_version));
-  FVR_CUFFT_CHECK(cufftGetVersion(&info.cufft_version));
-  return info;
+  return dev;
+}
+
+DeviceScope::DeviceScope(int device) {
+  if (cudaGetDevice(&previous_) != cudaSuccess) {
+    cudaGetLastError();
+    previous_ = -1;
+  }
+  if (previous_ != device) FVR_CUDA_CHECK(cudaSetDevice(device));
+  changed_ = previous_ != device;
+}
+
+DeviceScope::~DeviceScope() {
+  if (changed_ && previous_ >= 0) cudaSetDevice(previous_);
 }
 
 std::string cuda_info() {
-  if (!cuda_device_present()) return cuda_unusable_reason();
-  try {
-    CudaDeviceInfo d = cuda_device_info();
-    std::ostringstream os;
-    auto ver = [](int v) { return std::to_string(v / 1000) + "." + std::to_string(v % 1000 / 10); };
-    os << d.name << " (compute " << d.cc_major << "." << d.cc_minor << ", " << d.sms << " SMs, "
-       << format_bytes(d.total_bytes) << ", " << format_bytes(d.free_bytes) << " free), driver "
-       << ver(d.driver_version) << ", runtime " << ver(d.runtime_version) << ", cuFFT "
-       << d.cufft_version << "; built for CUDA architectures " << cuda_architectures();
-    return os.str();
-  } catch (const Error& e) {
-    return std::string("CUDA device present but not usable: ") + e.what();
+  int n = 0;
+  const std::string problem = find_driver_problem(n);
+  if (!problem.empty()) return problem;
+  std::ostringstream os;
+  for (int dev = 0; dev < n; ++dev) {
+    if (dev > 0) os << "; ";
+    os << "device " << dev << ": ";
+    const std::string& why = cuda_unusable_reason(dev);
+    if (!why.empty()) {
+      os << why;
+      continue;
+    }
+    try {
+      const cuda::DeviceInfo d = cuda::device_info(dev);
+      os << d.name << " (compute " << d.cc_major << "." << d.cc_minor << ", " << d.sms << " SMs, "
+         << format_bytes(d.total_bytes) << ", " << format_bytes(d.free_bytes) << " free), driver "
+         << version_text(d.driver_version) << ", runtime " << version_text(d.runtime_version)
+         << ", cuFFT " << d.cufft_version;
+    } catch (const Error& e) {
+      os << "present but not usable: " << e.what();
+    }
   }
-}
-
-bool is_device_pointer(const void* p) {
-  if (p == nullptr) return false;
-  cudaPointerAttributes attr{};
-  if (cudaPointerGetAttributes(&attr, p) != cudaSuccess) {
-    (void)cudaGetLastError();  // an unknown pointer is an answer, not an error
-    return false;
-  }
-  return attr.type == cudaMemoryTypeDevice || attr.type == cudaMemoryTypeManaged;
-}
-
-void synchronize_stream(std::uintptr_t stream) {
-  FVR_CUDA_CHECK(cudaStreamSynchronize(reinterpret_cast<cudaStream_t>(stream)));
+  os << "; built for CUDA architectures " << cuda_architectures();
+  return os.str();
 }
 
 std::size_t available_device_memory() {
@@ -212,10 +235,21 @@ std::size_t available_device_memory() {
 void require_device_memory(std::size_t bytes, const std::string& what) {
   const std::size_t avail = available_device_memory();
   if (bytes > avail) {
-    CudaDeviceInfo d = cuda_device_info();
+    cudaDeviceProp p{};
+    FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, current_device()));
     throw MemoryError(what + " needs " + format_bytes(bytes) + " of device memory but only " +
-                format_bytes(avail) + " is free on the " + d.name);
+                      format_bytes(avail) + " is free on the " + p.name + " (device " +
+                      std::to_string(current_device()) + ")");
   }
+}
+
+void require_device_output(const float* d_out, int device, const char* what) {
+  const int owner = cuda::pointer_device(d_out);
+  if (owner < 0) throw ArgumentError(std::string(what) + " needs a pointer to device memory");
+  if (owner != device)
+    throw ArgumentError(std::string(what) + ": the output is memory of CUDA device " +
+                        std::to_string(owner) + ", the renderer runs on device " +
+                        std::to_string(device));
 }
 
 void Texture3D::create(int nx, int ny, int nz, const char* what) {
@@ -237,108 +271,99 @@ void Texture3D::create(int nx, int ny, int nz, const char* what) {
   FVR_CUDA_CHECK(cudaCreateTextureObject(&tex_, &res, &td, nullptr));
 }
 
-double measure_copy_bandwidth(std::size_t bytes, int repeats) {
-  DeviceBuffer<unsigned char> a(bytes, "the copy test"), b(bytes, "the copy test");
-  FVR_CUDA_CHECK(cudaMemset(a.get(), 1, bytes));
-  Event e0, e1;
-  std::vector<double> ms;
-  for (int i = 0; i < repeats + 2; ++i) {
-    e0.record(nullptr);
-    FVR_CUDA_CHECK(cudaMemcpyAsync(b.get(), a.get(), bytes, cudaMemcpyDeviceToDevice, nullptr));
-    e1.record(nullptr);
-    e1.synchronize();
-    if (i >= 2) ms.push_back(elapsed_ms(e0, e1));  // the first two warm up
-  }
-  std::sort(ms.begin(), ms.end());
-  return 2.0 * static_cast<double>(bytes) / (ms[ms.size() / 2] * 1e-3) / 1e9;
+}  // namespace fvr::detail
+
+// ---- the public device API (fvr/cuda.hpp) ---------------------------------------------------
+
+namespace fvr::cuda {
+
+using detail::DeviceScope;
+
+int device_count() {
+  int n = 0;
+  detail::find_driver_problem(n);
+  return n;
 }
 
-HostCopyTimes measure_host_copies(std::size_t bytes, int repeats) {
-  DeviceBuffer<unsigned char> d(bytes, "the host copy test");
-  FVR_CUDA_CHECK(cudaMemset(d.get(), 1, bytes));
-  PinnedBuffer<unsigned char> pinned(bytes);
-  std::vector<unsigned char> pageable(bytes, 2);
-  auto median_us = [&](auto&& body) {
-    std::vector<double> us;
-    for (int i = 0; i < repeats + 3; ++i) {
-      const auto t0 = std::chrono::steady_clock::now();
-      body();
-      const auto t1 = std::chrono::steady_clock::now();
-      if (i >= 3) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
-    }
-    std::sort(us.begin(), us.end());
-    return us[us.size() / 2];
-  };
-  HostCopyTimes t;
+std::string unusable_reason(int device) { return detail::cuda_unusable_reason(device); }
+
+DeviceInfo device_info(int device) {
+  detail::require_usable(device);
+  DeviceScope on(device);
+  DeviceInfo info;
+  info.index = device;
+  cudaDeviceProp p{};
+  FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, device));
+  info.name = p.name;
+  info.sms = p.multiProcessorCount;
+  info.cc_major = p.major;
+  info.cc_minor = p.minor;
+  info.l2_bytes = static_cast<std::size_t>(p.l2CacheSize);
+  int clock = 0, bus = 0;
+  cudaDeviceGetAttribute(&clock, cudaDevAttrMemoryClockRate, device);
+  cudaDeviceGetAttribute(&bus, cudaDevAttrGlobalMemoryBusWidth, device);
+  info.memory_clock_khz = clock;
+  info.bus_width_bits = bus;
+  FVR_CUDA_CHECK(cudaMemGetInfo(&info.free_bytes, &info.total_bytes));
+  FVR_CUDA_CHECK(cudaDriverGetVersion(&info.driver_version));
+  FVR_CUDA_CHECK(cudaRuntimeGetVersion(&info.runtime_version));
+  FVR_CUFFT_CHECK(cufftGetVersion(&info.cufft_version));
+  return info;
+}
+
+std::size_t available_memory(int device) {
+  detail::require_usable(device);
+  DeviceScope on(device);
+  return detail::available_device_memory();
+}
+
+int pointer_device(const void* p) {
+  if (p == nullptr || device_count() == 0) return -1;
   cudaPointerAttributes attr{};
-  if (cudaPointerGetAttributes(&attr, pageable.data()) == cudaSuccess)
-    t.pageable_type = static_cast<int>(attr.type);
-  unsigned flags = 0;
-  t.pageable_locked = cudaHostGetFlags(&flags, pageable.data()) == cudaSuccess;
-  cudaGetLastError();
-  t.pageable_us = median_us([&] {
-    FVR_CUDA_CHECK(cudaMemcpy(pageable.data(), d.get(), bytes, cudaMemcpyDeviceToHost));
-  });
-  t.pinned_us = median_us([&] {
-    FVR_CUDA_CHECK(cudaMemcpy(pinned.get(), d.get(), bytes, cudaMemcpyDeviceToHost));
-  });
-  t.host_memcpy_us = median_us([&] { std::memcpy(pageable.data(), pinned.get(), bytes); });
-  return t;
-}
-
-double measure_c2r_us(int mu, int mv, int repeats) {
-  const std::size_t hu = static_cast<std::size_t>(mu) / 2 + 1;
-  DeviceBuffer<cufftComplex> in(hu * mv, "the c2r test"), out(hu * mv, "the c2r test");
-  FVR_CUDA_CHECK(cudaMemset(in.get(), 0, hu * mv * sizeof(cufftComplex)));
-  cufftHandle h = 0;
-  FVR_CUFFT_CHECK(cufftPlan2d(&h, mv, mu, CUFFT_C2R));
-  Stream s;
-  std::vector<double> us;
-  try {
-    FVR_CUFFT_CHECK(cufftSetStream(h, s.get()));
-    Event e0, e1;
-    for (int i = 0; i < repeats + 5; ++i) {
-      // Out of place, as the renderer runs it (the slice buffer is read, the image written).
-      e0.record(s.get());
-      FVR_CUFFT_CHECK(cufftExecC2R(h, in.get(), reinterpret_cast<cufftReal*>(out.get())));
-      e1.record(s.get());
-      e1.synchronize();
-      if (i >= 5) us.push_back(1e3 * elapsed_ms(e0, e1));
-    }
-  } catch (...) {
-    cufftDestroy(h);
-    throw;
+  if (cudaPointerGetAttributes(&attr, p) != cudaSuccess) {
+    (void)cudaGetLastError();  // an unknown pointer is an answer, not an error
+    return -1;
   }
-  cufftDestroy(h);
-  std::sort(us.begin(), us.end());
-  return us[us.size() / 2];
+  if (attr.type == cudaMemoryTypeDevice || attr.type == cudaMemoryTypeManaged) return attr.device;
+  return -1;
 }
 
-DeviceFloats::DeviceFloats(std::size_t count) : count_(count) {
+void synchronize(DeviceStream stream) {
+  FVR_CUDA_CHECK(cudaStreamSynchronize(reinterpret_cast<cudaStream_t>(stream)));
+}
+
+DeviceBuffer::DeviceBuffer(std::size_t count, int device) : count_(count), device_(device) {
+  detail::require_usable(device);
   if (count == 0) return;
+  DeviceScope on(device);
   void* p = nullptr;
   cudaError_t e = cudaMalloc(&p, count * sizeof(float));
   if (e != cudaSuccess) {
     cudaGetLastError();
-    throw_alloc_error(e, count * sizeof(float), "device images");
+    detail::throw_alloc_error(e, count * sizeof(float), "device images");
   }
   ptr_ = static_cast<float*>(p);
 }
 
-DeviceFloats::~DeviceFloats() {
-  if (ptr_) cudaFree(ptr_);
+DeviceBuffer::~DeviceBuffer() {
+  if (!ptr_) return;
+  DeviceScope on(device_);
+  cudaFree(ptr_);
 }
 
-void DeviceFloats::copy_to_host(std::span<float> out) const {
+void DeviceBuffer::copy_to_host(std::span<float> out) const {
   if (out.size() != count_)
     throw ArgumentError("copy_to_host: " + std::to_string(out.size()) + " floats given, " +
-                std::to_string(count_) + " held");
-  if (count_)
-    FVR_CUDA_CHECK(cudaMemcpy(out.data(), ptr_, count_ * sizeof(float), cudaMemcpyDeviceToHost));
+                        std::to_string(count_) + " held");
+  if (!count_) return;
+  DeviceScope on(device_);
+  FVR_CUDA_CHECK(cudaMemcpy(out.data(), ptr_, count_ * sizeof(float), cudaMemcpyDeviceToHost));
 }
 
-void DeviceFloats::poison() {
-  if (count_) FVR_CUDA_CHECK(cudaMemset(ptr_, 0xff, count_ * sizeof(float)));  // all ones: NaN
+void DeviceBuffer::poison() {
+  if (!count_) return;
+  DeviceScope on(device_);
+  FVR_CUDA_CHECK(cudaMemset(ptr_, 0xff, count_ * sizeof(float)));  // all ones: NaN
 }
 
-}  // namespace fvr::detail
+}  // namespace fvr::cuda

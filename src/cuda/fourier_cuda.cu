@@ -12,12 +12,12 @@
 #include <sstream>
 #include <vector>
 
-#include "common/fourier_plan.hpp"
 #include "common/sysmem.hpp"
 #include "core/backends.hpp"
 #include "cuda/cuda_check.cuh"
 #include "cuda/cuda_raii.cuh"
 #include "cuda/cuda_renderers.hpp"
+#include "cuda/fourier_internal.cuh"
 #include "cuda/kernels.cuh"
 #include "fvr/error.hpp"
 
@@ -30,334 +30,7 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-int mod(std::int64_t a, std::int64_t p) { return static_cast<int>(((a % p) + p) % p); }
-
-// A run of consecutive padded indices.
-struct Run {
-  int begin = 0, count = 0;
-};
-
-// The padded indices that hold the n source indices (a wrapped range from (-origin) mod p), and
-// the ones that don't, each as at most two runs.
-std::array<Run, 2> split(int start, int count, int p) {
-  Run a{start, std::min(count, p - start)};
-  Run b{0, count - a.count};
-  return {a, b};
-}
-std::array<Run, 2> data_runs(int n, int origin_mod, int p) {
-  return split((p - origin_mod) % p, n, p);
-}
-std::array<Run, 2> zero_runs(int n, int origin_mod, int p) {
-  return split(((p - origin_mod) % p + n) % p, p - n, p);
-}
-
-// Every size the renderer needs, from the plan alone.
-struct Sizes {
-  FourierPlan plan;
-  math::SpectrumLayout layout{};
-  int nx = 0, ny = 0, nz = 0;
-  int px = 0, py = 0, pz = 0, hx = 0;
-  int rx = 0, row = 0;   // complex elements / floats per stored row (rx > hx: padding)
-  bool bricked = false;  // the spectrum is re-laid out in bricks after the FFT
-  int ox = 0, oy = 0, oz = 0;  // origin mod P
-  int mu = 0, mv = 0, hu = 0, w = 0, h = 0;
-  std::size_t spectrum_floats = 0, slice_elems = 0, image_floats = 0, out_floats = 0;
-};
-
-// Largest group of 4 rows the re-layout stages in shared memory (H100: 227 KiB per block).
-constexpr std::size_t kMaxBrickStage = std::size_t{200} << 10;
-
-// The spectrum order: opt.spectrum_order; bricks need py % 4 == 0 and a group of 4 rows that
-// fits the re-layout's shared memory, else the rows stay linear.
-Sizes make_sizes(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
-  const SpectrumOrder order = opt.spectrum_order;
-  Sizes s;
-  s.plan = make_fourier_plan(dims, spacing, opt);
-  s.layout = s.plan.layout();
-  s.nx = static_cast<int>(dims[0]);
-  s.ny = static_cast<int>(dims[1]);
-  s.nz = static_cast<int>(dims[2]);
-  s.px = s.layout.px;
-  s.py = s.layout.py;
-  s.pz = s.layout.pz;
-  s.hx = s.layout.hx;
-  s.rx = s.hx;
-  if (order != SpectrumOrder::linear && s.py % 4 == 0) {
-    const int rx = (s.hx + 1) / 2 * 2;  // bricks pair the elements of a row
-    if (4 * static_cast<std::size_t>(rx) * sizeof(math::cf32) <= kMaxBrickStage) {
-      s.bricked = true;
-      s.rx = rx;
-    }
-  }
-  s.layout.rx = s.rx;
-  s.row = 2 * s.rx;
-  s.ox = mod(s.plan.origin[0], s.px);
-  s.oy = mod(s.plan.origin[1], s.py);
-  s.oz = mod(s.plan.origin[2], s.pz);
-  s.mu = s.plan.mu;
-  s.mv = s.plan.mv;
-  s.hu = s.mu / 2 + 1;
-  s.w = s.plan.detector.width;
-  s.h = s.plan.detector.height;
-  s.spectrum_floats = static_cast<std::size_t>(s.row) * s.py * s.pz;
-  s.slice_elems = static_cast<std::size_t>(s.hu) * s.mv;
-  s.image_floats = static_cast<std::size_t>(s.mu) * s.mv;
-  s.out_floats = static_cast<std::size_t>(s.w) * s.h;
-  return s;
-}
-
-// One cuFFT plan's shape in the advanced layout (64-bit).
-struct FftShape {
-  int rank = 1;
-  long long n[3] = {0, 0, 0}, inembed[3] = {0, 0, 0}, onembed[3] = {0, 0, 0};
-  long long istride = 1, idist = 0, ostride = 1, odist = 0, batch = 1;
-  cufftType type = CUFFT_C2C;
-};
-
-// make: build the plan (work area not allocated); else only ask for its work size.
-std::size_t fft_plan(cufftHandle h, FftShape f, bool make) {
-  std::size_t work = 0;
-  if (make)
-    FVR_CUFFT_CHECK(cufftMakePlanMany64(h, f.rank, f.n, f.inembed, f.istride, f.idist, f.onembed,
-                                        f.ostride, f.odist, f.type, f.batch, &work));
-  else
-    FVR_CUFFT_CHECK(cufftGetSizeMany64(h, f.rank, f.n, f.inembed, f.istride, f.idist, f.onembed,
-                                       f.ostride, f.odist, f.type, f.batch, &work));
-  return work;
-}
-
-// xy pass: in-place 2D r2c over (y, x) of `planes` consecutive planes (cuFFT's batched 2D).
-FftShape xy_shape(const Sizes& s, int planes) {
-  FftShape f;
-  f.rank = 2;
-  f.n[0] = s.py, f.n[1] = s.px;
-  f.inembed[0] = s.py, f.inembed[1] = s.row;
-  f.onembed[0] = s.py, f.onembed[1] = s.rx;
-  f.idist = static_cast<long long>(s.py) * s.row;
-  f.odist = static_cast<long long>(s.py) * s.rx;
-  f.batch = planes;
-  f.type = CUFFT_R2C;
-  return f;
-}
-// z pass: c2c along z of `columns` consecutive (y, x) columns.
-FftShape z_shape(const Sizes& s, long long columns) {
-  FftShape f;
-  f.n[0] = f.inembed[0] = f.onembed[0] = s.pz;
-  f.istride = f.ostride = static_cast<long long>(s.py) * s.rx;
-  f.idist = f.odist = 1;
-  f.batch = columns;
-  return f;
-}
-// The whole padded volume at once.
-FftShape full_shape(const Sizes& s) {
-  FftShape f;
-  f.rank = 3;
-  f.n[0] = s.pz, f.n[1] = s.py, f.n[2] = s.px;
-  f.inembed[0] = s.pz, f.inembed[1] = s.py, f.inembed[2] = s.row;
-  f.onembed[0] = s.pz, f.onembed[1] = s.py, f.onembed[2] = s.rx;
-  f.idist = static_cast<long long>(s.spectrum_floats);
-  f.odist = static_cast<long long>(s.spectrum_floats / 2);
-  f.type = CUFFT_R2C;
-  return f;
-}
-// Inverse 2D FFT of `views` half-plane slices.
-FftShape view_shape(const Sizes& s, int views) {
-  FftShape f;
-  f.rank = 2;
-  f.n[0] = s.mv, f.n[1] = s.mu;
-  f.inembed[0] = s.mv, f.inembed[1] = s.hu;
-  f.onembed[0] = s.mv, f.onembed[1] = s.mu;
-  f.idist = static_cast<long long>(s.slice_elems);
-  f.odist = static_cast<long long>(s.image_floats);
-  f.batch = views;
-  f.type = CUFFT_C2R;
-  return f;
-}
-
-const char* mode_name(PrepareMode m) {
-  switch (m) {
-    case PrepareMode::skip_zeros:
-      return "skip_zeros";
-    case PrepareMode::plain_3d:
-      return "plain_3d";
-  }
-  return "?";
-}
-
-// The forward-FFT plans of one preparation mode. Both passes of skip_zeros run in chunks (of
-// planes, of columns) when one plan over all of them would want a work area larger than
-// `work_cap` (cuFFT's strided plans can ask for as much as the whole spectrum).
-struct PreparePlans {
-  PrepareMode mode = PrepareMode::skip_zeros;
-  std::map<int, std::unique_ptr<CufftPlan>> xy;  // 2D r2c of the data planes, by plane count
-  int plane_chunk = 0;                           // data planes per xy call
-  std::unique_ptr<CufftPlan> cols, cols_last;    // the z pass: a chunk, the last chunk
-  std::unique_ptr<CufftPlan> full;               // plain_3d
-  long long columns = 0, chunk = 0;
-  std::size_t work = 0;
-};
-
-// The xy calls of one run of data planes: (first plane, plane count).
-std::vector<std::pair<int, int>> xy_pieces(const Run& r, int chunk) {
-  std::vector<std::pair<int, int>> out;
-  for (int z = r.begin; z < r.begin + r.count; z += chunk)
-    out.emplace_back(z, std::min(chunk, r.begin + r.count - z));
-  return out;
-}
-
-PreparePlans make_prepare_plans(const Sizes& s, PrepareMode mode, bool make, std::size_t work_cap) {
-  PreparePlans pp;
-  pp.mode = mode;
-  if (pp.mode == PrepareMode::plain_3d) {
-    pp.full = std::make_unique<CufftPlan>();
-    pp.work = fft_plan(pp.full->get(), full_shape(s), make);
-    return pp;
-  }
-  const auto runs = data_runs(s.nz, s.oz, s.pz);
-  pp.plane_chunk = std::max(runs[0].count, runs[1].count);
-  while (pp.plane_chunk > 1) {
-    CufftPlan probe;
-    if (fft_plan(probe.get(), xy_shape(s, pp.plane_chunk), false) <= work_cap) break;
-    pp.plane_chunk = (pp.plane_chunk + 1) / 2;
-  }
-  for (const Run& r : runs)
-    for (auto [z, count] : xy_pieces(r, pp.plane_chunk)) {
-      if (pp.xy.count(count)) continue;
-      auto p = std::make_unique<CufftPlan>();
-      pp.work = std::max(pp.work, fft_plan(p->get(), xy_shape(s, count), make));
-      pp.xy[count] = std::move(p);
-    }
-  pp.columns = static_cast<long long>(s.py) * s.rx;
-  // Fewest chunks whose work area fits the cap (sizes asked of cuFFT without making plans).
-  for (long long k = 1;; k *= 2) {
-    pp.chunk = (pp.columns + k - 1) / k;
-    const long long last = pp.columns - (pp.columns - 1) / pp.chunk * pp.chunk;
-    CufftPlan probe;
-    std::size_t w = fft_plan(probe.get(), z_shape(s, pp.chunk), false);
-    if (last != pp.chunk) {
-      CufftPlan probe_last;
-      w = std::max(w, fft_plan(probe_last.get(), z_shape(s, last), false));
-    }
-    if (w <= work_cap || pp.chunk <= 64 || k >= 1024) break;
-  }
-  const long long last = pp.columns - (pp.columns - 1) / pp.chunk * pp.chunk;
-  pp.cols = std::make_unique<CufftPlan>();
-  pp.work = std::max(pp.work, fft_plan(pp.cols->get(), z_shape(s, pp.chunk), make));
-  if (last != pp.chunk) {
-    pp.cols_last = std::make_unique<CufftPlan>();
-    pp.work = std::max(pp.work, fft_plan(pp.cols_last->get(), z_shape(s, last), make));
-  }
-  return pp;
-}
-
-int column_chunks(const PreparePlans& pp) {
-  return pp.chunk ? static_cast<int>((pp.columns + pp.chunk - 1) / pp.chunk) : 1;
-}
-
-// A work area up to the volume's size costs nothing: the volume is freed before the FFT.
-std::size_t forward_work_cap(const Sizes& s) {
-  return std::max<std::size_t>(static_cast<std::size_t>(s.nx) * s.ny * s.nz * sizeof(float),
-                               std::size_t{64} << 20);
-}
-
-// Views per batch chunk: about 512 MiB of slices and FFT images, 8 to 1024 views (measured on
-// an H100, 2026-12-13: at N = 128, 256 -> 1024 views per chunk went 0.99 -> 0.89 us per view;
-// at N = 256, 256 -> 512 went 4.22 -> 4.15; see bench/GPU_NOTES.md).
-int default_batch_views(const Sizes& s) {
-  const std::size_t per_view = s.slice_elems * sizeof(math::cf32) + s.image_floats * sizeof(float);
-  const std::size_t target = std::size_t{512} << 20;
-  return static_cast<int>(std::clamp<std::size_t>(target / per_view, 8, 1024));
-}
-
-CudaMemoryPlan memory_for(const Sizes& s, int batch, std::size_t prepare_work,
-                          std::size_t view_work, int chunks, bool half) {
-  CudaMemoryPlan m;
-  if (half && s.bricked) m.half = s.spectrum_floats / 2 * 4;  // 4 bytes an element
-  m.column_chunks = chunks;
-  m.volume = static_cast<std::size_t>(s.nx) * s.ny * s.nz * sizeof(float);
-  m.spectrum = s.spectrum_floats * sizeof(float);
-  m.tables = static_cast<std::size_t>(s.nx + s.ny + s.nz + s.w + s.h) * 4 +
-             static_cast<std::size_t>(batch) * sizeof(math::SliceGeometry);
-  m.prepare_work = prepare_work;
-  m.view = s.slice_elems * sizeof(math::cf32) + s.image_floats * sizeof(float) +
-           s.out_floats * sizeof(float);
-  m.batch_views = batch;
-  m.batch = static_cast<std::size_t>(batch) *
-            (s.slice_elems * sizeof(math::cf32) + s.image_floats * sizeof(float) +
-             2 * s.out_floats * sizeof(float));
-  m.view_work = view_work;
-  return m;
-}
-
-// Room left for what cuFFT plans and the runtime allocate on their own (twiddles, graphs).
-constexpr std::size_t kDeviceMargin = std::size_t{64} << 20;
-// The shared cuFFT work area is never empty, so no plan is handed a null area.
-constexpr std::size_t kMinWork = 256;
-
-std::string dims_text(const Dims3& d) {
-  return std::to_string(d[0]) + "x" + std::to_string(d[1]) + "x" + std::to_string(d[2]);
-}
-
 }  // namespace
-
-CudaMemoryPlan plan_fourier_cuda_memory(const Dims3& dims, const Vec3& spacing,
-                                        const RenderOptions& opt, const FourierCudaTuning& tuning) {
-  Sizes s = make_sizes(dims, spacing, opt);
-  const int batch = tuning.batch_views > 0 ? tuning.batch_views : default_batch_views(s);
-  std::size_t prepare_work = 0, view_work = 0;
-  int chunks = 1;
-  if (cuda_device_present()) {
-    try {
-      PreparePlans pp = make_prepare_plans(s, tuning.prepare, false, forward_work_cap(s));
-      prepare_work = pp.work;
-      chunks = column_chunks(pp);
-      for (int b : {1, batch}) {
-        CufftPlan p;
-        view_work = std::max(view_work, fft_plan(p.get(), view_shape(s, b), false));
-      }
-    } catch (const Error&) {
-      // cuFFT declines to size plans this large: report the buffers alone (the renderer
-      // itself checks the exact sizes before allocating).
-    }
-  }
-  return memory_for(s, batch, prepare_work, view_work, chunks, tuning.half_spectrum);
-}
-
-MemoryPlan plan_memory_cuda(const Dims3& dims, const Vec3& spacing, const RenderOptions& opt) {
-  MemoryPlan m;
-  if (opt.method == Method::raycast) {
-    Volume shape;
-    shape.dims = dims;
-    shape.spacing = spacing;
-    Detector d = resolve_detector(opt.detector, shape);
-    m.volume_bytes = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]) * sizeof(float);
-    m.per_view_bytes = static_cast<std::size_t>(d.width) * d.height * sizeof(float);
-    m.total_bytes = m.volume_bytes + m.per_view_bytes;
-    return m;
-  }
-  CudaMemoryPlan c = plan_fourier_cuda_memory(dims, spacing, opt);
-  FourierPlan plan = make_fourier_plan(dims, spacing, opt);
-  m.padded = plan.padded;
-  m.fft_width = plan.mu;
-  m.fft_height = plan.mv;
-  m.volume_bytes = c.volume;
-  m.spectrum_bytes = c.spectrum;
-  m.per_view_bytes = c.view;
-  m.total_bytes = c.peak();
-  m.stages = {{"upload: the volume (freed before the FFT)", c.volume},
-              {"padded volume / spectrum", c.spectrum},
-              {"weight and crop tables", c.tables},
-              {"forward FFT work area" + std::string(c.prepare_work ? "" : " (no device to ask)") +
-                   (c.column_chunks > 1 ? ", columns in " + std::to_string(c.column_chunks) +
-                                              " chunks" : ""),
-               c.prepare_work},
-              {"one view: slice + FFT image + crop", c.view},
-              {"batch chunk of " + std::to_string(c.batch_views) + " views", c.batch},
-              {"inverse FFT work area", c.view_work},
-              {"peak while preparing", c.prepare_peak()},
-              {"peak while rendering", c.render_peak()}};
-  return m;
-}
 
 // ---- the renderer ------------------------------------------------------------------------
 
@@ -371,10 +44,13 @@ struct ViewGraph {
 };
 
 struct FourierCuda::Impl {
+  // The renderer's device: made current (DeviceScope) while its resources are made, used and
+  // freed; the caller's current device is left as it was.
+  int device = 0;
   Sizes s;
-  FourierCudaTuning tuning;
+  cuda::Tuning tuning;
   math::KernelPolynomials weights;  // the filter's tap polynomials (taps 0: none)
-  CudaMemoryPlan mem;
+  cuda::DeviceMemoryPlan mem;
   std::string description, prepare_report;
   StageTimes times{};
   double last_view_ms = 0;
@@ -414,6 +90,14 @@ struct FourierCuda::Impl {
   ViewGraph timed, fast;
   Event view_events[4];
   Event fast_start, fast_end;
+  bool fast_pending = false;  // fast_end recorded by render_device_async, not yet read
+  // render_device_async: the caller's stream -> ours -> the caller's.
+  Event caller_ready{cudaEventDisableTiming}, views_done{cudaEventDisableTiming};
+  // The batches' view geometry is staged in page-locked memory (a copy from pageable memory
+  // may wait for the stream), two stages so that a call need not wait for the last one's.
+  std::array<PinnedBuffer<math::SliceGeometry>, 2> geom_stage;
+  std::array<std::unique_ptr<Event>, 2> geom_staged;
+  int next_stage = 0;
 
   SliceArgs slice_args(math::cf32* out, std::size_t stride) const {
     SliceArgs a;
@@ -454,14 +138,21 @@ struct FourierCuda::Impl {
   void build_graph(ViewGraph& vg, bool with_events);
   void render_one(ViewGraph& vg, const math::SliceGeometry& g, float* d_out);
   void copy_to_host(const float* d_image, std::span<float> out);
-  void render_chunks(std::span<const math::SliceGeometry> g, float* d_out, float* host_out);
+  // timed: per-stage events and the wait for the images (render(), render_device()); else
+  // the work is only queued (render_device_async()).
+  void render_chunks(std::span<const math::SliceGeometry> g, float* d_out, float* host_out,
+                     bool timed = true);
+  void upload_geometry(std::span<const math::SliceGeometry> g);
+  std::vector<math::SliceGeometry> geometries(std::span<const Mat3> views) const;
   cufftHandle batch_plan(int views);
   void collect(ChunkEvents& ce);
 };
 
-FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const FourierCudaTuning& tuning)
-    : impl_(std::make_unique<Impl>()) {
+FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const cuda::Tuning& tuning) {
+  DeviceScope on(opt.device);
+  impl_ = std::make_unique<Impl>();  // its streams and events belong to opt.device
   Impl& m = *impl_;
+  m.device = opt.device;
   m.s = make_sizes(v.dims, v.spacing, opt);
   m.tuning = tuning;
   const Sizes& s = m.s;
@@ -501,11 +192,19 @@ FourierCuda::FourierCuda(const Volume& v, const RenderOptions& opt, const Fourie
   os << "fourier/cuda " << filter_name(opt.filter) << (s.plan.compensate ? "" : " uncompensated")
      << " pad " << opt.pad << " (" << dims_text(v.dims) << " -> " << dims_text(s.plan.padded)
      << ", image FFT " << s.mu << "x" << s.mv << (s.bricked ? ", bricked spectrum" : "") << ", "
-     << cuda_device_info().name << ")";
+     << cuda::device_info(m.device).name << (m.device ? " device " + std::to_string(m.device) : "")
+     << ")";
   m.description = os.str();
 }
 
-FourierCuda::~FourierCuda() = default;
+FourierCuda::~FourierCuda() {
+  try {
+    DeviceScope on(impl_->device);
+    impl_.reset();  // frees, destroys streams and plans on the renderer's device
+  } catch (...) {
+    // The device cannot be made current (the context is gone): release what can be released.
+  }
+}
 
 // Upload, the fused pad + compensate + flip pass, then (the volume freed) the forward FFT.
 void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t view_work) {
@@ -538,7 +237,7 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
     a.px = s.px, a.py = s.py, a.pz = s.pz;
     a.row = s.row;
     a.out = spectrum.get();
-    if (pp.mode == PrepareMode::plain_3d) {
+    if (pp.mode == cuda::PrepareMode::plain_3d) {
       launch_prepare(a, true, stream.get());
     } else {
       launch_prepare(a, false, stream.get());
@@ -570,15 +269,15 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
     marks.back().second->record(stream.get());
   };
   mark("");
-  if (pp.mode == PrepareMode::plain_3d) {
+  if (pp.mode == cuda::PrepareMode::plain_3d) {
     FVR_CUFFT_CHECK(cufftExecR2C(pp.full->get(), re, cx));
     mark("r2c 3D");
   } else {
     // 2D transforms of the planes that hold data; the zero planes stay zero until z.
     for (const Run& r : data_runs(s.nz, s.oz, s.pz))
       for (auto [z, count] : xy_pieces(r, pp.plane_chunk))
-        FVR_CUFFT_CHECK(cufftExecR2C(pp.xy.at(count)->get(), re + z * plane_floats,
-                                     cx + z * plane_elems));
+        FVR_CUFFT_CHECK(
+            cufftExecR2C(pp.xy.at(count)->get(), re + z * plane_floats, cx + z * plane_elems));
     mark("xy");
     for (long long c0 = 0; c0 < pp.columns; c0 += pp.chunk) {
       cufftHandle h = c0 + pp.chunk <= pp.columns ? pp.cols->get() : pp.cols_last->get();
@@ -587,8 +286,8 @@ void FourierCuda::Impl::prepare(const Volume& v, PreparePlans& pp, std::size_t v
     mark("z");
   }
   if (s.bricked) {
-    launch_brick(reinterpret_cast<math::cf32*>(cx),
-                 static_cast<std::size_t>(s.py) * s.pz / 4, s.rx, stream.get());
+    launch_brick(reinterpret_cast<math::cf32*>(cx), static_cast<std::size_t>(s.py) * s.pz / 4, s.rx,
+                 stream.get());
     mark("bricks");
   }
   stream.synchronize();
@@ -787,13 +486,26 @@ void FourierCuda::Impl::collect(ChunkEvents& ce) {
 // Chunks of `batch` views: slices of the whole chunk in one launch, one batched c2r, one crop.
 // d_out: the images go there (device). Else they go to host_out through two device chunk
 // buffers, the copy of one chunk overlapping the work on the next.
-void FourierCuda::Impl::render_chunks(std::span<const math::SliceGeometry> g, float* d_out,
-                                      float* host_out) {
+void FourierCuda::Impl::upload_geometry(std::span<const math::SliceGeometry> g) {
   const std::size_t n = g.size();
-  if (geoms.size() < n) geoms.allocate(n, "the view geometry");
-  // From pageable memory: returns once staged, so `g` may go away after.
-  FVR_CUDA_CHECK(cudaMemcpyAsync(geoms.get(), g.data(), n * sizeof(math::SliceGeometry),
+  if (geoms.size() < n) geoms.allocate(n, "the view geometry");  // cudaFree waits for its users
+  const int k = next_stage;
+  next_stage = 1 - next_stage;
+  if (!geom_staged[k]) geom_staged[k] = std::make_unique<Event>(cudaEventDisableTiming);
+  // The stage's last copy must be done before it is overwritten (returns at once unless the
+  // device is two batch calls behind).
+  geom_staged[k]->synchronize();
+  if (geom_stage[k].size() < n) geom_stage[k] = PinnedBuffer<math::SliceGeometry>(n);
+  std::memcpy(geom_stage[k].get(), g.data(), n * sizeof(math::SliceGeometry));
+  FVR_CUDA_CHECK(cudaMemcpyAsync(geoms.get(), geom_stage[k].get(), n * sizeof(math::SliceGeometry),
                                  cudaMemcpyHostToDevice, stream.get()));
+  geom_staged[k]->record(stream.get());
+}
+
+void FourierCuda::Impl::render_chunks(std::span<const math::SliceGeometry> g, float* d_out,
+                                      float* host_out, bool timed) {
+  const std::size_t n = g.size();
+  upload_geometry(g);
   acc_slice = acc_fft = acc_crop = 0;
   const std::size_t chunks = (n + batch - 1) / batch;
   auto copy_out = [&](std::size_t c) {
@@ -809,35 +521,55 @@ void FourierCuda::Impl::render_chunks(std::span<const math::SliceGeometry> g, fl
     const int count = static_cast<int>(std::min<std::size_t>(batch, n - first));
     ChunkEvents& ce = chunk_events[c % chunk_events.size()];
     collect(ce);
+    auto mark = [&](int i) {
+      if (timed) ce.e[i].record(stream.get());
+    };
     cufftHandle plan = batch_plan(count);
-    ce.e[0].record(stream.get());
+    mark(0);
     launch_slice(slice_args(slices.get(), s.slice_elems), math::SliceGeometry{},
                  geoms.get() + first, count, stream.get());
-    ce.e[1].record(stream.get());
+    mark(1);
     FVR_CUFFT_CHECK(
         cufftExecC2R(plan, reinterpret_cast<cufftComplex*>(slices.get()), images.get()));
-    ce.e[2].record(stream.get());
+    mark(2);
     float* dst = d_out ? d_out + first * s.out_floats : outs[c % 2].get();
     launch_crop(crop_args(images.get(), dst), count, stream.get());
-    ce.e[3].record(stream.get());
-    ce.pending = true;
+    mark(3);
+    ce.pending = timed;
     if (!d_out) {
       computed[c % 2].record(stream.get());
       if (c > 0) copy_out(c - 1);  // outs[(c+1) % 2] is free again once this returns
     }
   }
   if (!d_out && chunks > 0) copy_out(chunks - 1);
+  if (!timed) return;
   for (auto& ce : chunk_events) collect(ce);
   stream.synchronize();
   copy_stream.synchronize();
 }
 
+std::vector<math::SliceGeometry> FourierCuda::Impl::geometries(std::span<const Mat3> views) const {
+  std::vector<math::SliceGeometry> g;
+  g.reserve(views.size());
+  for (const Mat3& r : views) g.push_back(make_slice_geometry(s.plan, r));  // validates each
+  return g;
+}
+
 const Detector& FourierCuda::detector() const { return impl_->s.plan.detector; }
 StageTimes FourierCuda::times() const { return impl_->times; }
 std::string FourierCuda::description() const { return impl_->description; }
-const CudaMemoryPlan& FourierCuda::device_memory() const { return impl_->mem; }
+const cuda::DeviceMemoryPlan& FourierCuda::device_memory() const { return impl_->mem; }
 int FourierCuda::batch_views() const { return impl_->batch; }
-double FourierCuda::last_view_device_ms() const { return impl_->last_view_ms; }
+double FourierCuda::last_view_device_ms() const {
+  Impl& m = *impl_;
+  if (m.fast_pending) {
+    DeviceScope on(m.device);
+    m.fast_end.synchronize();
+    m.last_view_ms = elapsed_ms(m.fast_start, m.fast_end);
+    m.fast_pending = false;
+  }
+  return m.last_view_ms;
+}
 std::string FourierCuda::prepare_report() const { return impl_->prepare_report; }
 
 MemoryPlan FourierCuda::memory() const {
@@ -857,7 +589,9 @@ void FourierCuda::render(const Mat3& r, std::span<float> out) {
   check_output(1, out);
   Impl& m = *impl_;
   const math::SliceGeometry g = make_slice_geometry(m.s.plan, r);  // validates r
+  DeviceScope on(m.device);
   const auto t0 = Clock::now();
+  m.fast_pending = false;
   m.render_one(m.timed, g, m.out1.get());
   m.copy_to_host(m.out1.get(), out);
   m.times.slice_ms = elapsed_ms(m.view_events[0], m.view_events[1]);
@@ -871,9 +605,8 @@ void FourierCuda::render_batch(std::span<const Mat3> views, std::span<float> out
   check_output(views.size(), out);
   if (views.size() <= 1) return Renderer::render_batch(views, out);
   Impl& m = *impl_;
-  std::vector<math::SliceGeometry> g;
-  g.reserve(views.size());
-  for (const Mat3& r : views) g.push_back(make_slice_geometry(m.s.plan, r));  // validates all
+  const std::vector<math::SliceGeometry> g = m.geometries(views);
+  DeviceScope on(m.device);
   const auto t0 = Clock::now();
   m.render_chunks(g, nullptr, out.data());
   m.times.slice_ms = m.acc_slice;
@@ -885,10 +618,9 @@ void FourierCuda::render_batch(std::span<const Mat3> views, std::span<float> out
 void FourierCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
   if (views.empty()) return;
-  if (!is_device_pointer(d_out)) throw ArgumentError("render_device needs a pointer to device memory");
-  std::vector<math::SliceGeometry> g;
-  g.reserve(views.size());
-  for (const Mat3& r : views) g.push_back(make_slice_geometry(m.s.plan, r));
+  const std::vector<math::SliceGeometry> g = m.geometries(views);
+  DeviceScope on(m.device);
+  require_device_output(d_out, m.device, "render_device");
   const auto t0 = Clock::now();
   if (g.size() == 1) {
     // The graph without events; the stage split stays that of the last render().
@@ -897,6 +629,7 @@ void FourierCuda::render_device(std::span<const Mat3> views, float* d_out) {
     m.fast_end.record(m.stream.get());
     m.stream.synchronize();
     m.last_view_ms = elapsed_ms(m.fast_start, m.fast_end);
+    m.fast_pending = false;
   } else {
     m.render_chunks(g, d_out, nullptr);
     m.times.slice_ms = m.acc_slice;
@@ -906,8 +639,47 @@ void FourierCuda::render_device(std::span<const Mat3> views, float* d_out) {
   m.times.total_ms = ms_since(t0);
 }
 
+void FourierCuda::render_device_async(std::span<const Mat3> views, float* d_out,
+                                      DeviceStream stream) {
+  Impl& m = *impl_;
+  if (views.empty()) return;
+  const std::vector<math::SliceGeometry> g = m.geometries(views);
+  DeviceScope on(m.device);
+  require_device_output(d_out, m.device, "render_device_async");
+  cudaStream_t caller = reinterpret_cast<cudaStream_t>(stream);
+  m.caller_ready.record(caller);
+  FVR_CUDA_CHECK(cudaStreamWaitEvent(m.stream.get(), m.caller_ready.get(), 0));
+  if (g.size() == 1) {
+    m.fast_start.record(m.stream.get());
+    m.render_one(m.fast, g[0], d_out);
+    m.fast_end.record(m.stream.get());
+    m.fast_pending = true;  // last_view_device_ms() reads the events when asked
+  } else {
+    m.render_chunks(g, d_out, nullptr, false);
+  }
+  m.views_done.record(m.stream.get());
+  FVR_CUDA_CHECK(cudaStreamWaitEvent(caller, m.views_done.get(), 0));
+}
+
 std::unique_ptr<Renderer> make_fourier_cuda(const Volume& v, const RenderOptions& opt) {
   return std::make_unique<FourierCuda>(v, opt);
 }
 
 }  // namespace fvr::detail
+
+namespace fvr::cuda {
+
+std::unique_ptr<FourierRenderer> make_fourier_renderer(const Volume& volume,
+                                                       const RenderOptions& opt,
+                                                       const Tuning& tuning) {
+  RenderOptions o = opt;
+  o.method = Method::fourier;
+  o.backend = Backend::cuda;
+  validate(volume);
+  validate(o);
+  const std::string& why = detail::cuda_unusable_reason(o.device);
+  if (!why.empty()) throw DeviceError(why);
+  return std::make_unique<detail::FourierCuda>(volume, o, tuning);
+}
+
+}  // namespace fvr::cuda

@@ -42,14 +42,14 @@ void launch_prepare(const PrepareArgs& a, bool all_planes, cudaStream_t s);
 struct SliceArgs {
   const math::cf32* spec = nullptr;
   math::SpectrumLayout layout{};
-  bool bricked = false;  // memory order of spec (picks the kernel; not a kernel argument)
+  bool bricked = false;        // memory order of spec (picks the kernel; not a kernel argument)
   bool per_tap_loads = false;  // wide filters, bricked: one load per tap instead of pairs (the
                                // reference kernel; picks the kernel, not a kernel argument)
   FilterParams filter{};
   math::KernelPolynomials weights{};  // the tap polynomials; weights.taps == 0: kernel_weight()
-  int hu = 0, mv = 0;  // mu / 2 + 1 columns, mv rows
+  int hu = 0, mv = 0;                 // mu / 2 + 1 columns, mv rows
   // The fp16 copy of the (bricked) spectrum, values times 1 / half_inv_scale, that the paired
-  // kernels read instead of `spec` where set (FourierCudaTuning::half_spectrum); the taps near
+  // kernels read instead of `spec` where set (cuda::Tuning::half_spectrum); the taps near
   // the period's edges and across kx = 0 still read `spec`.
   const void* spec_half = nullptr;
   float half_inv_scale = 1.f;

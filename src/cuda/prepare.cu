@@ -3,6 +3,7 @@
 // element is written exactly once, with the same products (in the same order) as the CPU.
 #include <algorithm>
 
+#include "common/pad_math.hpp"
 #include "cuda/cuda_check.cuh"
 #include "cuda/kernels.cuh"
 
@@ -13,19 +14,17 @@ namespace {
 // One block per padded row (blockIdx.x = padded y, blockIdx.y = padded z or source plane);
 // threads walk the row two floats at a time (rows are an even number of floats).
 __global__ void prepare_kernel(PrepareArgs a, int all_planes) {
+  // The placement and the sign flips: common/pad_math.hpp, as on the CPU.
   const int y = static_cast<int>(blockIdx.x);
   int z, k;
   if (all_planes) {
     z = static_cast<int>(blockIdx.y);
-    k = z + a.oz;
-    if (k >= a.pz) k -= a.pz;
+    k = math::source_index(z, a.oz, a.pz);
   } else {
     k = static_cast<int>(blockIdx.y);
-    z = k - a.oz;
-    if (z < 0) z += a.pz;
+    z = math::padded_index(k, a.oz, a.pz);
   }
-  int j = y + a.oy;
-  if (j >= a.py) j -= a.py;
+  const int j = math::source_index(y, a.oy, a.py);
   float2* dst = reinterpret_cast<float2*>(
       a.out + (static_cast<std::size_t>(z) * a.py + static_cast<std::size_t>(y)) * a.row);
   const int pairs = a.row / 2;
@@ -35,8 +34,7 @@ __global__ void prepare_kernel(PrepareArgs a, int all_planes) {
     return;
   }
   const float* src = a.vol + (static_cast<std::size_t>(k) * a.ny + j) * a.nx;
-  float wyz = __ldg(a.wy + j) * __ldg(a.wz + k);
-  if ((y + z) & 1) wyz = -wyz;
+  const float wyz = math::padded_row_factor(__ldg(a.wy + j), __ldg(a.wz + k), y, z);
   for (int t = static_cast<int>(threadIdx.x); t < pairs; t += static_cast<int>(blockDim.x)) {
     float v[2];
 #pragma unroll
@@ -44,12 +42,8 @@ __global__ void prepare_kernel(PrepareArgs a, int all_planes) {
       const int x = 2 * t + e;
       v[e] = 0.f;
       if (x < a.px) {
-        int i = x + a.ox;  // source index of padded x
-        if (i >= a.px) i -= a.px;
-        if (i < a.nx) {
-          const float s = (x & 1) ? -wyz : wyz;
-          v[e] = __ldg(src + i) * __ldg(a.wx + i) * s;
-        }
+        const int i = math::source_index(x, a.ox, a.px);
+        if (i < a.nx) v[e] = math::padded_value(__ldg(src + i), __ldg(a.wx + i), wyz, x);
       }
     }
     dst[t] = make_float2(v[0], v[1]);

@@ -47,6 +47,7 @@ void launch_raycast(cudaTextureObject_t tex, const math::RayGeometry& g, int w, 
 }
 
 struct RaycastCuda::Impl {
+  int device = 0;  // current (DeviceScope) while the renderer's resources are made and used
   Dims3 dims{};
   Vec3 spacing{}, centre{};
   Detector det{};
@@ -55,6 +56,7 @@ struct RaycastCuda::Impl {
   Texture3D volume;
   DeviceBuffer<float> out1;
   Event e0, e1;
+  Event caller_ready{cudaEventDisableTiming}, views_done{cudaEventDisableTiming};
   StageTimes times{};
   MemoryPlan mem{};
   std::string description;
@@ -68,9 +70,11 @@ struct RaycastCuda::Impl {
   }
 };
 
-RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt)
-    : impl_(std::make_unique<Impl>()) {
+RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt) {
+  DeviceScope on(opt.device);
+  impl_ = std::make_unique<Impl>();  // its stream and events belong to opt.device
   Impl& m = *impl_;
+  m.device = opt.device;
   m.dims = v.dims;
   m.spacing = v.spacing;
   m.det = resolve_detector(opt.detector, v);
@@ -82,14 +86,13 @@ RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt)
   m.step = opt.ray_step * std::min({v.spacing[0], v.spacing[1], v.spacing[2]});
 
   cudaDeviceProp p{};
-  int dev = 0;
-  FVR_CUDA_CHECK(cudaGetDevice(&dev));
-  FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, dev));
+  FVR_CUDA_CHECK(cudaGetDeviceProperties(&p, m.device));
   if (v.dims[0] > p.maxTexture3D[0] || v.dims[1] > p.maxTexture3D[1] ||
       v.dims[2] > p.maxTexture3D[2])
     throw ArgumentError("the CUDA ray sum holds the volume in a 3D texture, at most " +
-                std::to_string(p.maxTexture3D[0]) + " x " + std::to_string(p.maxTexture3D[1]) +
-                " x " + std::to_string(p.maxTexture3D[2]) + " voxels on this GPU");
+                        std::to_string(p.maxTexture3D[0]) + " x " +
+                        std::to_string(p.maxTexture3D[1]) + " x " +
+                        std::to_string(p.maxTexture3D[2]) + " voxels on this GPU");
   m.mem.volume_bytes = v.data.size() * sizeof(float);
   m.mem.per_view_bytes = static_cast<std::size_t>(m.det.width) * m.det.height * sizeof(float);
   m.mem.total_bytes = m.mem.volume_bytes + m.mem.per_view_bytes;
@@ -116,11 +119,18 @@ RaycastCuda::RaycastCuda(const Volume& v, const RenderOptions& opt)
 
   std::ostringstream os;
   os << "raycast/cuda step " << opt.ray_step << " (" << nx << "x" << ny << "x" << nz << ", "
-     << cuda_device_info().name << ")";
+     << p.name << (m.device ? " device " + std::to_string(m.device) : "") << ")";
   m.description = os.str();
 }
 
-RaycastCuda::~RaycastCuda() = default;
+RaycastCuda::~RaycastCuda() {
+  try {
+    DeviceScope on(impl_->device);
+    impl_.reset();  // the texture, buffers and stream go on the renderer's device
+  } catch (...) {
+    // The device cannot be made current (the context is gone): release what can be released.
+  }
+}
 
 const Detector& RaycastCuda::detector() const { return impl_->det; }
 StageTimes RaycastCuda::times() const { return impl_->times; }
@@ -130,6 +140,7 @@ std::string RaycastCuda::description() const { return impl_->description; }
 void RaycastCuda::render(const Mat3& r, std::span<float> out) {
   check_output(1, out);
   Impl& m = *impl_;
+  DeviceScope on(m.device);
   const auto t0 = Clock::now();
   m.run(r, m.out1.get());
   FVR_CUDA_CHECK(cudaMemcpyAsync(out.data(), m.out1.get(), out.size() * sizeof(float),
@@ -142,13 +153,31 @@ void RaycastCuda::render(const Mat3& r, std::span<float> out) {
 void RaycastCuda::render_device(std::span<const Mat3> views, float* d_out) {
   Impl& m = *impl_;
   if (views.empty()) return;
-  if (!is_device_pointer(d_out)) throw ArgumentError("render_device needs a pointer to device memory");
+  for (const Mat3& r : views) validate_rotation(r);
+  DeviceScope on(m.device);
+  require_device_output(d_out, m.device, "render_device");
   const auto t0 = Clock::now();
   const std::size_t n = static_cast<std::size_t>(m.det.width) * m.det.height;
   for (std::size_t i = 0; i < views.size(); ++i) m.run(views[i], d_out + i * n);
   m.stream.synchronize();
   m.times.slice_ms = elapsed_ms(m.e0, m.e1);
   m.times.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+void RaycastCuda::render_device_async(std::span<const Mat3> views, float* d_out,
+                                      DeviceStream stream) {
+  Impl& m = *impl_;
+  if (views.empty()) return;
+  for (const Mat3& r : views) validate_rotation(r);  // before anything is queued
+  DeviceScope on(m.device);
+  require_device_output(d_out, m.device, "render_device_async");
+  cudaStream_t caller = reinterpret_cast<cudaStream_t>(stream);
+  m.caller_ready.record(caller);
+  FVR_CUDA_CHECK(cudaStreamWaitEvent(m.stream.get(), m.caller_ready.get(), 0));
+  const std::size_t n = static_cast<std::size_t>(m.det.width) * m.det.height;
+  for (std::size_t i = 0; i < views.size(); ++i) m.run(views[i], d_out + i * n);
+  m.views_done.record(m.stream.get());
+  FVR_CUDA_CHECK(cudaStreamWaitEvent(caller, m.views_done.get(), 0));
 }
 
 std::unique_ptr<Renderer> make_raycast_cuda(const Volume& v, const RenderOptions& opt) {

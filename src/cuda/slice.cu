@@ -5,8 +5,8 @@
 //
 // The wide filters (3 taps or more) in the bricked order read each row of x taps as 16-byte
 // pairs (interpolate_paired): the bricks keep x pairs (even, odd) side by side, so a row of
-// T taps is ceil((T + 1) / 2) loads instead of T. Measured (H200, bench/GPU_NOTES.md run 7):
-// kb:5's slice at 512^3 78.5 -> 67.4 us, the polynomials 92.7 -> 67.4 us.
+// T taps is ceil((T + 1) / 2) loads instead of T (the measurements: bench/GPU_NOTES.md, runs 7
+// to 10).
 #include <cuda_fp16.h>
 
 #include <algorithm>
@@ -31,21 +31,17 @@ constexpr int kCropBlockX = 32, kCropBlockY = 8;
 // kHalf: the pairs come from the fp16 copy of the spectrum (same element order, 4 bytes an
 // element, values times `half_scale`; SliceArgs::spec_half) and the sum is scaled back.
 template <int kTaps, bool kHalf>
-__device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
-                                                         const __half2* spec_half,
-                                                         float half_inv_scale,
-                                                         const math::SpectrumLayout& L,
-                                                         const FilterParams& f, float gx,
-                                                         float gy, float gz,
-                                                         const math::KernelPolynomials* K) {
+__device__ __forceinline__ math::cf32 interpolate_paired(
+    const math::cf32* spec, const __half2* spec_half, float half_inv_scale,
+    const math::SpectrumLayout& L, const FilterParams& f, float gx, float gy, float gz,
+    const math::KernelPolynomials* K) {
   constexpr int kPairs = (kTaps + 2) / 2;
   const int hx = L.px / 2, hy = L.py / 2, hz = L.pz / 2;
   int x0 = math::first_tap(gx, f.width), y0 = math::first_tap(gy, f.width),
       z0 = math::first_tap(gz, f.width);
   const bool direct = x0 + kTaps - 1 <= 0 && x0 >= -hx;
   const bool mirrored = x0 > 0 && x0 + kTaps - 1 < hx;
-  if (!((direct || mirrored) && y0 > -hy && y0 + kTaps - 1 < hy && z0 > -hz &&
-        z0 + kTaps - 1 < hz))
+  if (!((direct || mirrored) && y0 > -hy && y0 + kTaps - 1 < hy && z0 > -hz && z0 + kTaps - 1 < hz))
     return math::interpolate_spectrum_n<kTaps, true>(spec, L, f, gx, gy, gz, K);
   float wx[kTaps], wy[kTaps], wz[kTaps];
   if (K) {
@@ -90,8 +86,7 @@ __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
       float rr = 0.f, ii = 0.f;
 #pragma unroll
       for (int k = 0; k < kPairs; ++k) {
-        const int pk =
-            (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
+        const int pk = (kTaps % 2 == 0 && k == kPairs - 1) ? min(pair0 + k, last_pair) : pair0 + k;
         float4 v;
         if constexpr (kHalf) {
           const uint2 h = __ldg(row_half + 4 * pk);
@@ -117,17 +112,16 @@ __device__ __forceinline__ math::cf32 interpolate_paired(const math::cf32* spec,
 // math::slice_sample_n with interpolate_paired as the lookup (the same band edge, phase and
 // scale, written once there: see slice_sample_finish).
 template <int kTaps, bool kHalf>
-__device__ __forceinline__ math::cf32 slice_sample_paired(const SliceArgs& a,
-                                                          const FilterParams& f,
+__device__ __forceinline__ math::cf32 slice_sample_paired(const SliceArgs& a, const FilterParams& f,
                                                           const math::SliceGeometry& G, int p,
                                                           int q_centred,
                                                           const math::KernelPolynomials* K) {
   float g[3];
   const float edge = math::slice_sample_position(G, p, q_centred, g);
   if (edge == 0.f) return {0.f, 0.f};
-  const math::cf32 v = interpolate_paired<kTaps, kHalf>(
-      a.spec, static_cast<const __half2*>(a.spec_half), a.half_inv_scale, a.layout, f, g[0],
-      g[1], g[2], K);
+  const math::cf32 v =
+      interpolate_paired<kTaps, kHalf>(a.spec, static_cast<const __half2*>(a.spec_half),
+                                       a.half_inv_scale, a.layout, f, g[0], g[1], g[2], K);
   return math::slice_sample_finish(G, p, q_centred, edge, v);
 }
 
@@ -206,8 +200,8 @@ __global__ void to_half_kernel(const float4* spec, uint2* half, std::size_t pair
     const float4 v = spec[i];
     const __half2 a = __floats2half2_rn(v.x * scale, v.y * scale);
     const __half2 b = __floats2half2_rn(v.z * scale, v.w * scale);
-    half[i] = make_uint2(*reinterpret_cast<const unsigned*>(&a),
-                         *reinterpret_cast<const unsigned*>(&b));
+    half[i] =
+        make_uint2(*reinterpret_cast<const unsigned*>(&a), *reinterpret_cast<const unsigned*>(&b));
   }
 }
 

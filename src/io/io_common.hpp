@@ -82,18 +82,9 @@ std::uintmax_t regular_file_size(const std::string& path);
 /// Throws unless `path` names a readable regular file.
 void require_readable_file(const std::string& path);
 
-/// Output staging for one file: OutputSet (io.hpp) of a single target. Writers add detached
-/// data files (.nhdr, .mhd) beside the staged path; commit() moves them too, the target last.
-class StagedOutput {
- public:
-  explicit StagedOutput(const std::string& target) : set_({target}) {}
-  /// Where the writer should write the target file.
-  std::string path() const { return set_.path(0); }
-  void commit() { set_.commit(); }
-
- private:
-  OutputSet set_;
-};
+/// Output staging for one file (public in io.hpp). Writers add detached data files (.nhdr,
+/// .mhd) beside the staged path; commit() moves them too, the target last.
+using StagedOutput = fvr::StagedOutput;
 
 // ---- per-format entry points ------------------------------------------------------------------
 

@@ -1,6 +1,6 @@
 // Stand-ins for the readers and writers whose library this build leaves out (FVR_WITH_ITK,
 // FVR_WITH_PUGIXML, FVR_WITH_PNG): each fails with one line naming the library and the option.
-// read_volume and the writers check first (io_common.cpp); these catch every other caller.
+// read_volume and the writers check first (io_dispatch.cpp); these catch every other caller.
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,14 +30,14 @@ bool itk_can_write(const std::string&) { return false; }
 
 #if !FVR_HAVE_PUGIXML
 Volume read_vti(const std::string& path, VolumeFileInfo*) {
-  throw FormatError(left_out_message(path, "reading VTK XML (.vti)", "pugixml",
-                                     "FVR_WITH_PUGIXML"));
+  throw FormatError(
+      left_out_message(path, "reading VTK XML (.vti)", "pugixml", "FVR_WITH_PUGIXML"));
 }
 
 Volume read_vti_buffer(std::string_view, const std::string& name, VolumeFileInfo*,
                        const std::function<void(const VolumeHeader&)>&) {
-  throw FormatError(left_out_message(name, "reading VTK XML (.vti)", "pugixml",
-                                     "FVR_WITH_PUGIXML"));
+  throw FormatError(
+      left_out_message(name, "reading VTK XML (.vti)", "pugixml", "FVR_WITH_PUGIXML"));
 }
 #endif
 

@@ -320,7 +320,8 @@ Phantom shepp_logan_phantom(const Dims3& dims, const Vec3& spacing) {
 
 Phantom make_phantom(const std::string& name, const Dims3& dims, const Vec3& spacing) {
   if (name == "gaussians") return gaussian_phantom(dims, spacing);
-  if (name == "gaussians-box" || name == "gaussians_box") return box_gaussian_phantom(dims, spacing);
+  if (name == "gaussians-box" || name == "gaussians_box")
+    return box_gaussian_phantom(dims, spacing);
   // The same ellipsoids under both names; callers voxelise "shepp-logan" band-limited
   // (sample_phantom_band_limited) and "shepp-logan-hard" point-sampled (sample_phantom).
   if (name == "shepp-logan" || name == "shepp_logan" || name == "shepp-logan-hard" ||

@@ -34,9 +34,8 @@ inline Vec3 arcball_point(double px, double py, double w, double h) {
 inline Mat3 axis_angle_rotation(const Vec3& axis, double angle) {
   const double c = std::cos(angle), s = std::sin(angle), t = 1.0 - c;
   const double x = axis[0], y = axis[1], z = axis[2];
-  return {t * x * x + c,     t * x * y - s * z, t * x * z + s * y,
-          t * x * y + s * z, t * y * y + c,     t * y * z - s * x,
-          t * x * z - s * y, t * y * z + s * x, t * z * z + c};
+  return {t * x * x + c,     t * x * y - s * z, t * x * z + s * y, t * x * y + s * z, t * y * y + c,
+          t * y * z - s * x, t * x * z - s * y, t * y * z + s * x, t * z * z + c};
 }
 
 /// The shortest-arc rotation taking unit vector a to unit vector b (identity when they agree;

@@ -64,7 +64,8 @@ ViewerCore::~ViewerCore() {
   if (building_.valid()) building_.wait();
 }
 
-// ---- input ---------------------------------------------------------------------------------------
+// ---- input
+// ---------------------------------------------------------------------------------------
 
 void ViewerCore::set_window_size(int width, int height) {
   if (width > 0 && height > 0) {
@@ -210,7 +211,8 @@ std::string ViewerCore::key(int k) {
   return what;
 }
 
-// ---- view and mapping ----------------------------------------------------------------------------
+// ---- view and mapping
+// ----------------------------------------------------------------------------
 
 void ViewerCore::set_view(const Mat3& r) {
   validate_rotation(r);
@@ -249,7 +251,9 @@ void ViewerCore::resolve_auto_map(const std::vector<float>& pixels) {
   map_.mode = MapMode::window;
   if (t.constant || !(t.a > 0)) {
     // A constant image maps to 0, as fvr render maps it: a unit window just above the value.
-    const double v = pixels.empty() ? 0.0 : apply_intensity_transform({1, 0, false, p.transmission, p.mu, false}, pixels[0]);
+    const double v = pixels.empty() ? 0.0
+                                    : apply_intensity_transform(
+                                          {1, 0, false, p.transmission, p.mu, false}, pixels[0]);
     map_.window = 1.0;
     map_.level = v + 0.5;
   } else {
@@ -268,7 +272,8 @@ IntensityTransform ViewerCore::transform() const {
   return resolve_intensity_map({}, m);
 }
 
-// ---- preparation ---------------------------------------------------------------------------------
+// ---- preparation
+// ---------------------------------------------------------------------------------
 
 void ViewerCore::request_options(const RenderOptions& opt) {
   requested_ = opt;
@@ -289,8 +294,8 @@ void ViewerCore::start(Request req) {
   error_.clear();
   failure_ = nullptr;
   build_start_ = Clock::now();
-  build_what_ = req.input ? "loading " + *req.input + ", " + options_text(req.opt)
-                          : options_text(req.opt);
+  build_what_ =
+      req.input ? "loading " + *req.input + ", " + options_text(req.opt) : options_text(req.opt);
   // The worker sees only its own copies and the shared, immutable volume.
   std::shared_ptr<const Volume> volume = volume_;
   VolumeLoader loader = loader_;

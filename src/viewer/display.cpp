@@ -74,9 +74,12 @@ void allocate_texture(GLuint tex, GLint internal, GLenum format, GLenum type, in
 
 std::string upload_path_text(UploadPath p) {
   switch (p) {
-    case UploadPath::host: return "host upload (glTexSubImage2D)";
-    case UploadPath::interop: return "CUDA-OpenGL interop (PBO -> texture on the GPU, no host copy)";
-    default: return "none yet";
+    case UploadPath::host:
+      return "host upload (glTexSubImage2D)";
+    case UploadPath::interop:
+      return "CUDA-OpenGL interop (PBO -> texture on the GPU, no host copy)";
+    default:
+      return "none yet";
   }
 }
 

@@ -28,16 +28,26 @@ bool has_extension(const char* list, const char* name) {
 
 std::string egl_error_text(EGLint e) {
   switch (e) {
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    default: return "EGL error " + std::to_string(e);
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    default:
+      return "EGL error " + std::to_string(e);
   }
 }
 
@@ -90,12 +100,15 @@ struct HeadlessGl::Impl {
           EGLDisplay d = get_platform_display(EGL_PLATFORM_DEVICE_EXT, devs[i], nullptr);
           if (d != EGL_NO_DISPLAY)
             out.emplace_back(d, "EGL device " + std::to_string(i) +
-                                    (rank == 2 ? " (software)" : rank == 0 ? " (CUDA device 0)" : ""));
+                                    (rank == 2   ? " (software)"
+                                     : rank == 0 ? " (CUDA device 0)"
+                                                 : ""));
         }
       }
     }
     if (get_platform_display && has_extension(client, "EGL_MESA_platform_surfaceless")) {
-      EGLDisplay d = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+      EGLDisplay d =
+          get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
       if (d != EGL_NO_DISPLAY) out.emplace_back(d, "Mesa surfaceless");
     }
     EGLDisplay d = eglGetDisplay(EGL_DEFAULT_DISPLAY);
@@ -118,9 +131,17 @@ struct HeadlessGl::Impl {
     if (!eglBindAPI(EGL_OPENGL_API)) return fail("eglBindAPI(OpenGL)");
     const char* ext = eglQueryString(d, EGL_EXTENSIONS);
     const bool surfaceless = has_extension(ext, "EGL_KHR_surfaceless_context");
-    const EGLint config_attribs[] = {EGL_SURFACE_TYPE, surfaceless ? 0 : EGL_PBUFFER_BIT,
-                                     EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_RED_SIZE, 8,
-                                     EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_NONE};
+    const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
+                                     surfaceless ? 0 : EGL_PBUFFER_BIT,
+                                     EGL_RENDERABLE_TYPE,
+                                     EGL_OPENGL_BIT,
+                                     EGL_RED_SIZE,
+                                     8,
+                                     EGL_GREEN_SIZE,
+                                     8,
+                                     EGL_BLUE_SIZE,
+                                     8,
+                                     EGL_NONE};
     EGLConfig config = nullptr;
     EGLint count = 0;
     if (!eglChooseConfig(d, config_attribs, &config, 1, &count) || count < 1) {
@@ -130,9 +151,13 @@ struct HeadlessGl::Impl {
       if (!eglChooseConfig(d, pbuffer_attribs, &config, 1, &count) || count < 1)
         return fail("no OpenGL config (eglChooseConfig)");
     }
-    const EGLint context_attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
+    const EGLint context_attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                      3,
+                                      EGL_CONTEXT_MINOR_VERSION,
+                                      3,
                                       EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                                      EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+                                      EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                                      EGL_NONE};
     EGLContext c = eglCreateContext(d, config, EGL_NO_CONTEXT, context_attribs);
     if (c == EGL_NO_CONTEXT) return fail("no OpenGL 3.3 core context (eglCreateContext)");
     EGLSurface s = EGL_NO_SURFACE;

@@ -14,7 +14,6 @@
 
 #include "fvr/error.hpp"
 #include "fvr/io.hpp"
-#include "io/io_common.hpp"
 
 namespace fvr::viewer {
 
@@ -60,7 +59,7 @@ void write_gif(const std::vector<GreyFrame>& frames, int fps, const std::string&
   check_writable(path);
   if (frames[0].width > 65535 || frames[0].height > 65535)
     throw ArgumentError(path + ": a GIF is at most 65535 pixels a side");
-  detail::StagedOutput out(path);
+  StagedOutput out(path);
   {
     int err = 0;
     GifFile g;
@@ -98,9 +97,10 @@ void write_gif(const std::vector<GreyFrame>& frames, int fps, const std::string&
           EGifPutImageDesc(g.gif, 0, 0, w, h, false, nullptr) == GIF_ERROR)
         fail();
       for (int row = 0; row < h; ++row)
-        if (EGifPutLine(g.gif,
-                        const_cast<GifPixelType*>(f.pixels.data() + static_cast<std::size_t>(row) * w),
-                        w) == GIF_ERROR)
+        if (EGifPutLine(
+                g.gif,
+                const_cast<GifPixelType*>(f.pixels.data() + static_cast<std::size_t>(row) * w),
+                w) == GIF_ERROR)
           fail();
     }
     GifFileType* gif = g.gif;
@@ -131,7 +131,7 @@ void write_mp4(const std::vector<GreyFrame>& frames, int fps, const std::string&
     throw ArgumentError(path +
                         ": MP4 export needs the ffmpeg program, and none is on PATH (install "
                         "ffmpeg, or use --gif)");
-  detail::StagedOutput out(path);
+  StagedOutput out(path);
   std::ostringstream cmd;
   cmd << shell_quote(ffmpeg) << " -hide_banner -loglevel error -nostdin -y -f rawvideo"
       << " -pix_fmt gray -s " << frames[0].width << "x" << frames[0].height << " -r " << fps

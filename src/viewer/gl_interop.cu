@@ -33,8 +33,8 @@ bool InteropBuffer::compiled() { return true; }
 
 InteropBuffer::InteropBuffer(GLuint pbo, std::size_t floats) : impl_(std::make_unique<Impl>()) {
   impl_->floats = floats;
-  FVR_INTEROP_CHECK(cudaGraphicsGLRegisterBuffer(&impl_->resource, pbo,
-                                                 cudaGraphicsRegisterFlagsWriteDiscard));
+  FVR_INTEROP_CHECK(
+      cudaGraphicsGLRegisterBuffer(&impl_->resource, pbo, cudaGraphicsRegisterFlagsWriteDiscard));
 }
 
 InteropBuffer::~InteropBuffer() {

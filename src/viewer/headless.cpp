@@ -111,7 +111,8 @@ int run_headless(const ViewerConfig& cfg) {
       core.set_view(views[i]);
       GreyFrame f = current();
       std::string index = std::to_string(i);
-      index.insert(0, static_cast<std::size_t>(std::max(0, digits - static_cast<int>(index.size()))), '0');
+      index.insert(
+          0, static_cast<std::size_t>(std::max(0, digits - static_cast<int>(index.size()))), '0');
       write_frame_png(f, join(cfg.out_dir, "turntable_" + index + ".png"));
       ++written;
       if (keep) frames.push_back(std::move(f));
@@ -123,7 +124,8 @@ int run_headless(const ViewerConfig& cfg) {
   if (!cfg.quiet) {
     std::cout << "display:  " << gl_description() << " (EGL: " << gl.platform() << ")\n"
               << "path:     " << upload_path_text(presenter.path()) << "\n";
-    if (!presenter.interop_note().empty()) std::cout << "note:     " << presenter.interop_note() << "\n";
+    if (!presenter.interop_note().empty())
+      std::cout << "note:     " << presenter.interop_note() << "\n";
     char times[128];
     std::snprintf(times, sizeof times, "last frame: render %.3f ms, display (upload + map) %.3f ms",
                   presenter.render_ms, presenter.display_ms);

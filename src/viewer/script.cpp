@@ -32,8 +32,8 @@ std::vector<double> numbers(const std::string& text, std::size_t lo, std::size_t
   }
   if (out.size() < lo || out.size() > hi)
     throw Error(what + ": expected " + std::to_string(lo) +
-                (hi > lo ? " to " + std::to_string(hi) : std::string()) + " numbers, got '" +
-                text + "'");
+                (hi > lo ? " to " + std::to_string(hi) : std::string()) + " numbers, got '" + text +
+                "'");
   return out;
 }
 

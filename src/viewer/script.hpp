@@ -28,14 +28,14 @@ namespace fvr::viewer {
 struct ScriptCommand {
   enum class Kind { view, drag, scroll, key, map, exp, invert, save, screenshot, quit };
   Kind kind = Kind::view;
-  Mat3 rotation{};                       ///< view
+  Mat3 rotation{};                        ///< view
   double x0 = 0, y0 = 0, x1 = 0, y1 = 0;  ///< drag
-  int steps = 8;                         ///< drag
-  double value = 0;                      ///< scroll steps, exp mu (0: off)
-  int key = 0;                           ///< key
-  bool flag = false;                     ///< invert
-  IntensityMap map;                      ///< map (only mode and its parameters)
-  std::string name;                      ///< save, screenshot: a file name in the output folder
+  int steps = 8;                          ///< drag
+  double value = 0;                       ///< scroll steps, exp mu (0: off)
+  int key = 0;                            ///< key
+  bool flag = false;                      ///< invert
+  IntensityMap map;                       ///< map (only mode and its parameters)
+  std::string name;                       ///< save, screenshot: a file name in the output folder
   int line = 0;
 };
 

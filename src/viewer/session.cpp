@@ -59,7 +59,7 @@ bool Presenter::update() {
   glFinish();
   const double total = ms_since(t0);
   display_ms = display_.last_path() == UploadPath::interop ? std::max(0.0, total - render_ms)
-                                                          : std::max(0.0, total - wall_render);
+                                                           : std::max(0.0, total - wall_render);
   return true;
 }
 

@@ -10,17 +10,17 @@
 namespace fvr::viewer {
 
 struct ViewerConfig {
-  std::string input;        ///< as the user gave it
-  VolumeLoader loader;      ///< loads an INPUT (the first and any the panel names)
+  std::string input;    ///< as the user gave it
+  VolumeLoader loader;  ///< loads an INPUT (the first and any the panel names)
   RenderOptions options;
   Mat3 initial_view = identity3();
-  IntensityMap map;         ///< percentile mode: resolved into a window from the first frame
+  IntensityMap map;  ///< percentile mode: resolved into a window from the first frame
   int window_width = 1024, window_height = 768;  ///< also the arcball's frame in headless mode
-  std::string script;       ///< --script (headless) or --events (window): see script.hpp
+  std::string script;  ///< --script (headless) or --events (window): see script.hpp
   std::string out_dir = ".";
-  int turntable = 0;        ///< headless: N views over 360 degrees azimuth
+  int turntable = 0;  ///< headless: N views over 360 degrees azimuth
   double elevation = 0.0;
-  std::string gif, mp4;     ///< headless turntable: an animated GIF and/or an MP4 (ffmpeg)
+  std::string gif, mp4;  ///< headless turntable: an animated GIF and/or an MP4 (ffmpeg)
   int fps = 24;
   bool panel = true;
   bool quiet = false;

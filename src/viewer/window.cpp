@@ -81,12 +81,18 @@ int translate_key(int key, int mods) {
     return (mods & GLFW_MOD_SHIFT) ? c - 'a' + 'A' : c;
   }
   switch (key) {
-    case GLFW_KEY_ESCAPE: return kKeyEscape;
-    case GLFW_KEY_LEFT_BRACKET: return '[';
-    case GLFW_KEY_RIGHT_BRACKET: return ']';
-    case GLFW_KEY_EQUAL: return '=';
-    case GLFW_KEY_MINUS: return '-';
-    default: return 0;
+    case GLFW_KEY_ESCAPE:
+      return kKeyEscape;
+    case GLFW_KEY_LEFT_BRACKET:
+      return '[';
+    case GLFW_KEY_RIGHT_BRACKET:
+      return ']';
+    case GLFW_KEY_EQUAL:
+      return '=';
+    case GLFW_KEY_MINUS:
+      return '-';
+    default:
+      return 0;
   }
 }
 
@@ -164,8 +170,7 @@ void draw_panel(ViewerCore& core, const Presenter& presenter, Panel& p, bool& sa
     ImGui::Text("image %d x %d, pixel %.3g x %.3g", d.width, d.height, d.du, d.dv);
   }
   ImGui::Text("display: %s", upload_path_text(presenter.path()).c_str());
-  if (!presenter.interop_note().empty())
-    ImGui::TextWrapped("%s", presenter.interop_note().c_str());
+  if (!presenter.interop_note().empty()) ImGui::TextWrapped("%s", presenter.interop_note().c_str());
   ImGui::Text("%.1f fps   render %.2f ms   display %.3f ms", ImGui::GetIO().Framerate,
               presenter.render_ms, presenter.display_ms);
   if (r) {
@@ -339,8 +344,8 @@ int run_window(const ViewerConfig& cfg) {
       // Zoom 1: the image fits the part of the window right of the panel, centred there.
       const double scale = ww > 0 ? static_cast<double>(fw) / ww : 1.0;
       const double left = core.panel_visible ? std::min<double>(panel.right * scale, fw / 2.0) : 0;
-      const double fit = std::min((fw - left) / display.width(),
-                                  static_cast<double>(fh) / display.height());
+      const double fit =
+          std::min((fw - left) / display.width(), static_cast<double>(fh) / display.height());
       display.draw(fw, fh, fit * core.zoom(), left / 2);
     }
 
@@ -356,7 +361,8 @@ int run_window(const ViewerConfig& cfg) {
     shot = shot || core.screenshot_requested;
     core.save_requested = core.screenshot_requested = false;
     if (save && save_name.empty()) save_name = fresh_name(cfg.out_dir, "frame", panel.save_index);
-    if (shot && shot_name.empty()) shot_name = fresh_name(cfg.out_dir, "screenshot", panel.shot_index);
+    if (shot && shot_name.empty())
+      shot_name = fresh_name(cfg.out_dir, "screenshot", panel.shot_index);
     if (!save_name.empty() && display.width() > 0) {
       write_frame_png(presenter.frame(), save_name);
       panel.last_saved = save_name;
@@ -368,8 +374,8 @@ int run_window(const ViewerConfig& cfg) {
     glfwSwapBuffers(window.w);
   }
   if (!cfg.quiet && !cfg.script.empty())
-    std::cout << "display:  " << gl_description() << "\npath:     "
-              << upload_path_text(presenter.path()) << "\n";
+    std::cout << "display:  " << gl_description()
+              << "\npath:     " << upload_path_text(presenter.path()) << "\n";
   return 0;
 }
 

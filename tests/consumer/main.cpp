@@ -21,6 +21,8 @@ int main() {
 
     fvr::RenderOptions opt;  // Fourier, CPU, kb:5, pad 2, compensated
     opt.threads = 2;
+    // The check a front end makes before a large allocation (fvr/system.hpp).
+    fvr::require_host_memory(fvr::plan_memory(dims, spacing, opt).total_bytes, "the renderer");
     auto renderer = fvr::make_renderer(vol, opt);
     const fvr::Mat3 r = fvr::rotation_from_azimuth_elevation(30, 20);
     const fvr::Image img = renderer->render(r);
@@ -36,12 +38,13 @@ int main() {
     total *= img.du * img.dv;
     double exact = 0;
     for (const fvr::Gaussian& g : ph.gaussians)
-      exact += g.amplitude * std::pow(2 * std::numbers::pi, 1.5) * g.sigma[0] * g.sigma[1] *
-               g.sigma[2];
+      exact +=
+          g.amplitude * std::pow(2 * std::numbers::pi, 1.5) * g.sigma[0] * g.sigma[1] * g.sigma[2];
     const double rel_l2 = std::sqrt(num / den), rel_total = std::abs(total - exact) / exact;
-    std::printf("fvr consumer: %dx%d view, rel. L2 error %.3g (limit 1e-3), total %.6g vs %.6g "
-                "(rel. %.3g, limit 1e-3)\n",
-                img.width, img.height, rel_l2, total, exact, rel_total);
+    std::printf(
+        "fvr consumer: %dx%d view, rel. L2 error %.3g (limit 1e-3), total %.6g vs %.6g "
+        "(rel. %.3g, limit 1e-3)\n",
+        img.width, img.height, rel_l2, total, exact, rel_total);
     if (!(rel_l2 < 1e-3) || !(rel_total < 1e-3)) {
       std::printf("fvr consumer: FAILED\n");
       return 1;
