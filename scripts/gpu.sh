@@ -59,7 +59,7 @@ if [[ ${1:-} == pack ]]; then
     done
   done
   if want python; then
-    for name in libfftw3f.so.3 libfftw3f_omp.so.3 libgomp.so.1; do
+    for name in libfftw3f.so.3 libfftw3f_omp.so.3 libfftw3.so.3 libfftw3_omp.so.3 libgomp.so.1; do
       path=$(ldconfig -p | awk -v n="$name" '$1 == n && /x86-64/ && !f {print $NF; f = 1}')
       cp -L "$path" "$prefix/lib/$name"
     done
@@ -200,12 +200,26 @@ if has python; then
   cp python/fvr/__init__.py python/fvr/_fvr.pyi python/fvr/py.typed "$pkg/"
   echo "=== python: build $pkg/_fvr$suffix"
   # No file formats on a bare machine: FVR_PYTHON_IO=0 (test_cuda links no fvr_io either).
-  if g++ -O2 -std=c++20 -shared -fPIC -fopenmp -fvisibility=hidden -DFVR_PYTHON_IO=0 \
-    -isystem "$inc" -isystem "$pyb" -isystem "$dev/include" -I"$prefix/include" \
-    -I"$prefix/include/fvr" python/src/*.cpp -o "$pkg/_fvr$suffix" \
-    "$prefix/lib/libfvr_render.a" "$prefix/lib/libfvr_phantom.a" "$prefix/lib/libfvr_common.a" \
-    -L"$prefix/lib" -l:libfftw3f_omp.so.3 -l:libfftw3f.so.3 "$cudart" "$cufft" \
-    -Wl,-rpath,"$prefix/lib:$(dirname "$cudart"):$(dirname "$cufft")" >"$OUT/python-build.log" 2>&1; then
+  # The files compile in parallel, then link against the installed static libraries and the
+  # FFTW libraries they need (single precision: the renderers; double: the phantoms).
+  objs=$OUT/python-obj
+  mkdir -p "$objs"
+  compile() {
+    g++ -O2 -std=c++20 -fPIC -fopenmp -fvisibility=hidden -DFVR_PYTHON_IO=0 -isystem "$inc" \
+      -isystem "$pyb" -isystem "$dev/include" -I"$prefix/include" -I"$prefix/include/fvr" \
+      -c "$1" -o "$objs/$(basename "$1" .cpp).o"
+  }
+  export -f compile
+  export inc pyb dev prefix objs
+  if printf '%s\n' python/src/*.cpp | xargs -P "$(nproc)" -I{} bash -c 'compile {}' \
+    >"$OUT/python-build.log" 2>&1 &&
+    g++ -shared -fopenmp "$objs"/*.o -o "$pkg/_fvr$suffix" \
+      "$prefix/lib/libfvr_render.a" "$prefix/lib/libfvr_phantom.a" "$prefix/lib/libfvr_common.a" \
+      -L"$prefix/lib" -l:libfftw3f_omp.so.3 -l:libfftw3f.so.3 -l:libfftw3_omp.so.3 \
+      -l:libfftw3.so.3 "$cudart" "$cufft" \
+      -Wl,-rpath,"$prefix/lib:$(dirname "$cudart"):$(dirname "$cufft")" \
+      >>"$OUT/python-build.log" 2>&1 &&
+    "$py" -c "import sys; sys.path.insert(0, '$OUT/python'); import fvr" >>"$OUT/python-build.log" 2>&1; then
     export PYTHONPATH="$OUT/python${PYTHONPATH:+:$PYTHONPATH}" FVR_SOURCE_DIR=$PWD
     export MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE=1
     "$py" -c 'import pytest' 2>/dev/null || export PYTHONPATH="$PYTHONPATH:$dev/site"

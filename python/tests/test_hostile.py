@@ -759,9 +759,17 @@ def digest(folder):
     return h.hexdigest()
 
 
+# The file functions a build without the file formats (fvr.has_io False, FVR_PYTHON_IO=0, as
+# on GPU machines) binds as stubs that refuse every call: their cases test the formats' code.
+FILE_FUNCTIONS = re.compile(r"fvr\.(read_volume|read_volume_header|read_raw|write_\w+|"
+                            r"map_intensity|release_protected_inputs)\(")
+
+
 def params():
     for c in CASES:
         marks = [pytest.mark.xfail(reason=c.xfail, strict=False)] if c.xfail else []
+        if not fvr.has_io and FILE_FUNCTIONS.search(c.code):
+            marks.append(pytest.mark.skip(reason="built without the file formats"))
         yield pytest.param(c, id=c.id, marks=marks)
 
 
