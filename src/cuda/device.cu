@@ -318,7 +318,7 @@ std::size_t available_memory(int device) {
 }
 
 int pointer_device(const void* p) {
-  if (p == nullptr || device_count() == 0) return -1;
+  if (p == nullptr) return -1;  // without a driver or a device the query below fails: -1 too
   cudaPointerAttributes attr{};
   if (cudaPointerGetAttributes(&attr, p) != cudaSuccess) {
     (void)cudaGetLastError();  // an unknown pointer is an answer, not an error
